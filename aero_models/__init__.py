@@ -1,12 +1,12 @@
 """Aerodynamic load models: transient (QUM/FUM), lateral quasi-steady, wake fluctuations, wind."""
 
-from aero_models.coefficients import (
+from aerohandling.aero_models.coefficients import (
     coefficients_to_loads,
     dynamic_pressure,
     loads_about_cg,
     loads_to_coefficients,
 )
-from aero_models.fluctuation import (
+from aerohandling.aero_models.fluctuation import (
     CHANNELS,
     CONFIG_NAMES,
     SEED_BANDS_HZ,
@@ -18,7 +18,6 @@ from aero_models.fluctuation import (
     WakeRecord,
     WakeSample,
     band_rms,
-    calibrate,
     coherence,
     correlation_coefficient,
     cross_correlation,
@@ -29,7 +28,7 @@ from aero_models.fluctuation import (
     psd_st,
     rms,
 )
-from aero_models.lateral import (
+from aerohandling.aero_models.lateral import (
     LateralAero,
     LateralAeroConfig,
     aero_sideslip,
@@ -38,15 +37,21 @@ from aero_models.lateral import (
     load_lateral_config,
     quasi_steady_coefficients,
 )
-from aero_models.transient import (
+from aerohandling.aero_models.transient import (
+    CouplingMatrices,
     PrescribedMotion,
     TransientAeroModel,
     TransientAeroParams,
+    coupling_matrices,
     full_scale,
     mean_loads,
-    ride_coupling,
 )
-from aero_models.wind import CrosswindGust, DrydenTurbulence, dryden_psd, wind_in_vehicle_frame
+from aerohandling.aero_models.wind import (
+    CrosswindGust,
+    DrydenTurbulence,
+    dryden_psd,
+    wind_in_vehicle_frame,
+)
 
 __all__ = [
     "CHANNELS",
@@ -59,7 +64,8 @@ __all__ = [
     "TransientAeroParams",
     "full_scale",
     "mean_loads",
-    "ride_coupling",
+    "CouplingMatrices",
+    "coupling_matrices",
     "DrydenTurbulence",
     "FluctuationConfig",
     "LateralAero",
@@ -71,7 +77,6 @@ __all__ = [
     "WakeSample",
     "aero_sideslip",
     "band_rms",
-    "calibrate",
     "coefficients_to_loads",
     "coherence",
     "correlation_coefficient",

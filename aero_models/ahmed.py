@@ -2,33 +2,30 @@
 
 ``configs/aero/ahmed_12p5.yaml`` holds the wind-tunnel-scale body (L = 1.044 m) with every
 value's provenance; :func:`load_aero_params` turns it into
-:class:`~aero_models.transient.TransientAeroParams`. :func:`fig7` maps it x4 by similarity
-(:func:`~aero_models.transient.full_scale`) onto the half-car ``configs/vehicles/
-ahmed_x4_ride.yaml`` and returns |z / z_f0|(f) for the aero models A-D.
+:class:`~aerohandling.aero_models.transient.TransientAeroParams`. The Fig. 7 case maps it x4 by
+similarity (:func:`~aerohandling.aero_models.transient.full_scale`) onto the half-car
+``configs/vehicles/ ahmed_x4_ride.yaml``; that case, which needs the vehicle, is
+:func:`aerohandling.envs.coupling.fig7`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from aerohandling.config import ConfigError, Positive, Quantity, Section, config_path, load_config
-from envs.vehicle.params import load_ride
-
-from .transient import (
-    LEVELS,
-    RoadResponseCurve,
-    TransientAeroModel,
-    TransientAeroParams,
-    full_scale,
-    road_response_levels,
+from aerohandling.core.config import (
+    ConfigError,
+    Positive,
+    Quantity,
+    Section,
+    config_path,
+    load_config,
 )
 
+from .transient import TransientAeroParams
+
 DEFAULT_AERO = "ahmed_12p5"
-DEFAULT_RIDE = "ahmed_x4_ride"
 SCALE_FACTOR = 4.0  # seed §2.3: "the Ahmed model scaled up by a factor of four"
 
 
@@ -109,43 +106,3 @@ def load_aero_set(name_or_path: str | Path = DEFAULT_AERO) -> AeroParamSet:
 def load_aero_params(name_or_path: str | Path = DEFAULT_AERO) -> TransientAeroParams:
     """Numerical parameters of a shipped aero set (by name) or a YAML path."""
     return load_aero_set(name_or_path).params()
-
-
-@dataclass(frozen=True)
-class Fig7Result:
-    """Fig. 7 of the seed: |z/z_f0| per aero model level at ``speed`` on the x4 body."""
-
-    speed: float  # m/s
-    air_density: float  # kg/m^3
-    params: TransientAeroParams  # full-scale
-    curves: dict[str, RoadResponseCurve]
-
-    def peaks(self) -> dict[str, tuple[float, float]]:
-        """level -> (peak frequency Hz, peak gain |z/z_f0|)."""
-        return {k: (c.peak_frequency_hz, c.peak_gain) for k, c in self.curves.items()}
-
-
-def fig7(
-    speed: float | None = None,
-    f_hz: np.ndarray | None = None,
-    aero: str | Path = DEFAULT_AERO,
-    ride: str | Path = DEFAULT_RIDE,
-    factor: float = SCALE_FACTOR,
-    levels: tuple[str, ...] = LEVELS,
-) -> Fig7Result:
-    """|z / z_f0|(f) of the half-car for aero models A-D (seed Fig. 7).
-
-    ``speed`` (m/s) defaults to the ride file's speed, 40 m/s (the tunnel speed; the x4 body
-    then runs at 4x the tunnel Reynolds number, coefficients assumed Reynolds-independent).
-    ``f_hz`` defaults to 0.1-20 Hz, 2000 log-spaced points.
-    """
-    aero_set = load_aero_set(aero)
-    ride_set = load_ride(ride)
-    U = ride_set.speed.value if speed is None else float(speed)
-    rho = aero_set.air_density.value
-    params = full_scale(aero_set.params(), factor)
-    f = np.geomspace(0.1, 20.0, 2000) if f_hz is None else np.asarray(f_hz, dtype=float)
-    curves = road_response_levels(
-        ride_set.ride, TransientAeroModel(params, "fum"), U, rho, f, levels
-    )
-    return Fig7Result(U, rho, params, curves)

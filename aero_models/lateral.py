@@ -1,7 +1,7 @@
 """Quasi-steady lateral aerodynamics: side force, yaw and roll moment from aero sideslip.
 
-Sign convention (ISO 8855, see :mod:`aero_models.coefficients`). At the aero reference point
-(``x_ref`` ahead of the CG) the car moves relative to the air with
+Sign convention (ISO 8855, see :mod:`aerohandling.aero_models.coefficients`). At the aero reference
+point (``x_ref`` ahead of the CG) the car moves relative to the air with
 
     u_rel = U - w_x                    (U: forward speed, w_x: wind along +x)
     v_rel = v_y + x_ref r - w_y        (v_y: CG lateral velocity, r: yaw rate, w_y: wind, +left)
@@ -26,9 +26,16 @@ from typing import Any, Literal
 
 import numpy as np
 
-from aero_models.coefficients import coefficients_to_loads
-from aero_models.wind import WindSpec
-from aerohandling.config import NonNegative, Positive, Quantity, Section, config_path, load_config
+from aerohandling.aero_models.coefficients import coefficients_to_loads
+from aerohandling.aero_models.wind import WindSpec
+from aerohandling.core.config import (
+    NonNegative,
+    Positive,
+    Quantity,
+    Section,
+    config_path,
+    load_config,
+)
 
 
 class BodyGeometry(Section):

@@ -21,10 +21,10 @@ The FUM s^2 coefficients of Eqs. (14)-(15), -2 c_m V L / (U^2 A) and -2 c_j IV /
 are exactly these G2 entries times (L/U)^2 and the inverse of the (L/U)^2 (1/L) scaling of the
 input z/L. IV is the integral of (x^2 + z^2) dV over the body (m^5).
 
-Coupled to the half-car (:mod:`envs.vehicle.ride`), lift = q A (CZbar + dCZ) and pitching
+Coupled to the half-car (:mod:`aerohandling.vehicle.ride`), lift = q A (CZbar + dCZ) and pitching
 moment = q A L (CMYbar + dCMY), q = rho U^2 / 2; the motion-dependent part becomes added mass,
-aero damping and aero stiffness in :class:`~envs.vehicle.ride.RideAeroCoupling`
-(see :func:`ride_coupling`), the mean part the inputs F_z, M_y (see :func:`mean_loads`).
+aero damping and aero stiffness in :class:`~aerohandling.vehicle.ride.RideAeroCoupling`
+(see :func:`coupling_matrices`), the mean part the inputs F_z, M_y (see :func:`mean_loads`).
 """
 
 from __future__ import annotations
@@ -33,10 +33,6 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
-from scipy.optimize import minimize_scalar
-
-from envs.vehicle.params import Ride
-from envs.vehicle.ride import HalfCar, RideAeroCoupling
 
 Kind = Literal["qum", "fum"]
 Level = Literal["A", "B", "C", "D"]
@@ -244,7 +240,20 @@ class TransientAeroModel:
         )
 
 
-def ride_coupling(
+@dataclass(frozen=True)
+class CouplingMatrices:
+    """Generalised aero force on q = [z, theta]: -(mass q'' + damping q' + stiffness q).
+
+    Units: mass [[kg, kg m], [kg m, kg m^2]], damping [[N s/m, N s/rad], [N s, N m s/rad]],
+    stiffness [[N/m, N/rad], [N, N m/rad]]; each (2, 2).
+    """
+
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+
+
+def coupling_matrices(
     model: TransientAeroModel,
     U: float,
     rho: float,
@@ -253,8 +262,11 @@ def ride_coupling(
     V: float | None = None,
     IV: float | None = None,
     level: Level = "D",
-) -> RideAeroCoupling:
-    """Half-car coupling matrices on q = [z (m), theta (rad)] from the transfer matrix.
+) -> CouplingMatrices:
+    """Motion-dependent aero matrices on q = [z (m), theta (rad)] from the transfer matrix.
+
+    The vehicle side (:func:`aerohandling.envs.coupling.ride_coupling`) wraps them into the
+    half-car's ``RideAeroCoupling``.
 
     ``A``, ``L``, ``V``, ``IV`` (None: from ``model.params``) give the vehicle's geometry; the
     coefficients stay those of ``model``. ``level`` picks the seed's Fig. 7 aero models:
@@ -284,8 +296,9 @@ def ride_coupling(
         raise ValueError(f"level must be one of {LEVELS}, got {level!r}")
     if not (U > 0 and rho > 0):
         raise ValueError(f"U and rho must be > 0, got U={U}, rho={rho}")
+    zero = np.zeros((2, 2))
     if level == "A":
-        return RideAeroCoupling()
+        return CouplingMatrices(zero, zero.copy(), zero.copy())
     m = model.with_body(L=L, A=A, V=V, IV=IV)
     P = m.params
     G0, G1, G2 = m.coefficients()
@@ -297,12 +310,11 @@ def ride_coupling(
     def phys(G: np.ndarray, scale: float) -> np.ndarray:
         return -qA * scale * (d_out @ G @ d_in)
 
-    zero = np.zeros((2, 2))
     K = phys(G0, 1.0)
     C = phys(G1, tau) if level in ("C", "D") else zero
     M = phys(G2, tau**2) if level == "D" else zero
     # + 0.0 turns the -0.0 of negated zero entries into 0.0 (cosmetic, for printing)
-    return RideAeroCoupling(mass=M + 0.0, damping=C + 0.0, stiffness=K + 0.0)
+    return CouplingMatrices(mass=M + 0.0, damping=C + 0.0, stiffness=K + 0.0)
 
 
 def mean_loads(params: TransientAeroParams, U: float, rho: float) -> tuple[float, float]:
@@ -310,56 +322,3 @@ def mean_loads(params: TransientAeroParams, U: float, rho: float) -> tuple[float
     nose up), q = rho U^2 / 2."""
     qA = 0.5 * rho * U**2 * params.A
     return qA * params.CZ_mean, qA * params.L * params.CMY_mean
-
-
-@dataclass(frozen=True)
-class RoadResponseCurve:
-    """|z / z_f0| of one aero model level over frequency, with its sprung-mass peak."""
-
-    level: str
-    f_hz: np.ndarray
-    gain: np.ndarray
-    peak_frequency_hz: float
-    peak_gain: float
-
-
-def _peak(
-    hc: HalfCar, speed: float, f_hz: np.ndarray, gain: np.ndarray, band: tuple[float, float]
-) -> tuple[float, float]:
-    """Refine the largest grid maximum inside ``band`` with a bounded scalar search."""
-    sel = np.flatnonzero((f_hz >= band[0]) & (f_hz <= band[1]))
-    if sel.size < 3:
-        raise ValueError(f"need at least 3 frequencies in the peak band {band}")
-    i = sel[int(np.argmax(gain[sel]))]
-    lo, hi = f_hz[max(i - 1, sel[0])], f_hz[min(i + 1, sel[-1])]
-    res = minimize_scalar(
-        lambda f: -abs(hc.road_response(np.array([f]), speed)[0]),
-        bounds=(lo, hi),
-        method="bounded",
-        options={"xatol": 1e-7},
-    )
-    return float(res.x), float(-res.fun)
-
-
-def road_response_levels(
-    ride: Ride,
-    model: TransientAeroModel,
-    speed: float,
-    rho: float,
-    f_hz: np.ndarray,
-    levels: tuple[str, ...] = LEVELS,
-    peak_band: tuple[float, float] = (0.3, 4.0),
-) -> dict[str, RoadResponseCurve]:
-    """Half-car |z/z_f0|(f) (the seed's Fig. 7) for the aero ``levels`` at ``speed`` (m/s).
-
-    ``model.params`` must carry the vehicle's (full-scale) geometry. The peak is the largest
-    maximum in ``peak_band`` (Hz; the sprung-mass band, excluding wheel hop).
-    """
-    f = np.asarray(f_hz, dtype=float)
-    out: dict[str, RoadResponseCurve] = {}
-    for lev in levels:
-        hc = HalfCar(ride, ride_coupling(model, speed, rho, level=lev))  # type: ignore[arg-type]
-        g = np.abs(hc.road_response(f, speed))
-        fp, gp = _peak(hc, speed, f, g, peak_band)
-        out[lev] = RoadResponseCurve(lev, f, g, fp, gp)
-    return out

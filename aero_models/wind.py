@@ -2,7 +2,7 @@
 
 Wind velocities are those of the air (not of the car), m/s, ISO 8855 axes: ``u`` along +x
 (a tailwind is positive), ``v`` along +y (toward the left). A wind *from the left* blows
-toward -y: v < 0. :mod:`aero_models.lateral` turns them into the aerodynamic sideslip.
+toward -y: v < 0. :mod:`aerohandling.aero_models.lateral` turns them into the aerodynamic sideslip.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from aero_models.fluctuation import LinearBlock, ShapingFilterBank
-from aerohandling.config import Fraction, NonNegative, Positive, Quantity, Section
+from aerohandling.aero_models.fluctuation import LinearBlock, ShapingFilterBank
+from aerohandling.core.config import Fraction, NonNegative, Positive, Quantity, Section
 
 
 class GustSpec(Section):

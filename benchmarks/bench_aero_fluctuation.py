@@ -14,9 +14,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from aero_models.fluctuation import WakeFluctuationGenerator
-from aero_models.lateral import LateralAero, load_lateral_config
-from aero_models.wind import DrydenTurbulence
+from aerohandling.aero_models.fluctuation import WakeFluctuationGenerator
+from aerohandling.aero_models.lateral import LateralAero, load_lateral_config
+from aerohandling.aero_models.wind import DrydenTurbulence
 
 
 def median_time(fn: Callable[[], object], repeats: int) -> float:

@@ -1,7 +1,7 @@
 """Real-time loop of ``aerohandling drive``: frame timing and input-to-plant latency.
 
-Runs the real session path (``evaluation.hil.app.run_session``: pygame window with SDL's
-dummy video driver, the real clock and sleep, drawing at ``--draw-hz``, metrics and the
+Runs the real session path (``aerohandling.evaluation.hil.app.run_session``: pygame window with
+SDL's dummy video driver, the real clock and sleep, drawing at ``--draw-hz``, metrics and the
 SQLite store in a temporary folder) for ``--duration`` seconds at the env's control rate
 (100 Hz by default), once per input device. A background thread posts steering events into
 pygame's queue at random instants (key presses / releases, or joystick axis moves), each
@@ -34,9 +34,9 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import numpy as np  # noqa: E402
 import pygame  # noqa: E402
 
-from envs.vehicle import plant as pl  # noqa: E402
-from evaluation.hil.app import DriveOptions, run_session  # noqa: E402
-from evaluation.hil.session import SessionSpec  # noqa: E402
+from aerohandling.evaluation.hil.app import DriveOptions, run_session  # noqa: E402
+from aerohandling.evaluation.hil.session import SessionSpec  # noqa: E402
+from aerohandling.vehicle import plant as pl  # noqa: E402
 
 AXIS_RANGE = math.radians(450.0)
 

@@ -15,8 +15,8 @@ import warnings
 
 import numpy as np
 
-from envs.lane_keep import LaneKeepEnv
-from envs.vector import LaneKeepVectorEnv
+from aerohandling.envs.lane_keep import LaneKeepEnv
+from aerohandling.envs.vector import LaneKeepVectorEnv
 
 
 def _median(fn, repeats: int) -> float:
@@ -32,7 +32,7 @@ def single_rate(steps: int, repeats: int, wrapped: bool, **opts) -> float:
     if wrapped:
         import gymnasium as gym
 
-        import envs  # noqa: F401
+        import aerohandling.envs  # noqa: F401
 
         env = gym.make("aerohandling/LaneKeep-v0", max_episode_steps=10**9, **opts)
     else:

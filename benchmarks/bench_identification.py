@@ -24,8 +24,8 @@ import argparse
 import time
 from pathlib import Path
 
-from evaluation.identification import identify
-from evaluation.identification.bench import (
+from aerohandling.identification import identify
+from aerohandling.identification.bench import (
     LEVELS,
     NOISES,
     SPEEDS,
@@ -37,7 +37,7 @@ from evaluation.identification.bench import (
     trials,
     vehicle_trials,
 )
-from evaluation.identification.synth import FO_EFFECTS
+from aerohandling.identification.synth import FO_EFFECTS
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,4 +1,5 @@
-"""Learned driver vs MPC: SDLP over the same seeds, 60 s each, through ``drivers.rollout``.
+"""Learned driver vs MPC: SDLP over the same seeds, 60 s each, through
+``aerohandling.drivers.rollout``.
 
 Both drivers drive ``LaneKeepEnv`` (120 km/h, straight lane, wake fluctuations of the
 configuration, Magic Formula tyres) from the same seeds (common random numbers: the same
@@ -24,9 +25,9 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from drivers.learned import LearnedDriver  # noqa: E402
-from drivers.rollout import rollout  # noqa: E402
-from evaluation.metrics import sdlp  # noqa: E402
+from aerohandling.drivers.learned import LearnedDriver  # noqa: E402
+from aerohandling.drivers.rollout import rollout  # noqa: E402
+from aerohandling.evaluation.metrics import sdlp  # noqa: E402
 
 
 def drive(make_driver, configuration: str, seeds, duration: float) -> dict[str, list[float]]:
@@ -63,7 +64,7 @@ def main() -> None:
     policy = LearnedDriver(args.policy)  # loaded once; reset per run
     drivers = {"learned": lambda: policy}
     if not args.no_mpc:
-        from drivers.mpc import MPCDriver
+        from aerohandling.drivers.mpc import MPCDriver
 
         drivers["mpc"] = MPCDriver
     res: dict[str, dict[str, dict[str, list[float]]]] = {}

@@ -18,7 +18,7 @@ import time
 import numpy as np
 from scipy import signal
 
-from evaluation.metrics import DEG, G0, METRICS, clear_cache
+from aerohandling.evaluation.metrics import DEG, G0, METRICS, clear_cache
 
 
 def make_record(fs: float = 100.0, duration: float = 60.0, seed: int = 0) -> dict:

@@ -30,11 +30,11 @@ import time  # noqa: E402
 import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
 
-from drivers.mpc import SOLVERS, LaneKeepingMPC, MPCOptions, _quiet_stdout, _Solver  # noqa: E402
-from drivers.observer import sensor_measurements  # noqa: E402
-from drivers.prediction import LPSI, LR, LTSW, LY  # noqa: E402
-from envs.vehicle import PlantOptions, VehiclePlant, load_vehicle  # noqa: E402
-from envs.vehicle import plant as pl  # noqa: E402
+from aerohandling.drivers.mpc import SOLVERS, LaneKeepingMPC, MPCOptions, _quiet_stdout, _Solver  # noqa: E402
+from aerohandling.drivers.observer import sensor_measurements  # noqa: E402
+from aerohandling.drivers.prediction import LPSI, LR, LTSW, LY  # noqa: E402
+from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle  # noqa: E402
+from aerohandling.vehicle import plant as pl  # noqa: E402
 
 DT = 0.01
 

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from envs.vehicle import PlantOptions, VehiclePlant, load_vehicle
+from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -55,7 +55,7 @@ def batched_rate(n: int, opts: PlantOptions, steps: int, repeats: int) -> float:
 
 def batched_with_wake(n: int, opts: PlantOptions, steps: int, repeats: int) -> float:
     """Batched plant fed every step by the streaming wake-fluctuation generator."""
-    from aero_models.fluctuation import WakeFluctuationGenerator
+    from aerohandling.aero_models.fluctuation import WakeFluctuationGenerator
 
     params = load_vehicle()
     plant = VehiclePlant(params, n, opts)

@@ -5,7 +5,8 @@ stable-baselines3 PPO, MlpPolicy 64x64 tanh, the project's PPO hyperparameters (
 batch 2048 capped at the rollout, 10 epochs), torch on 1 thread:
 
 - ``ours N=4``: ``LaneKeepVectorEnv`` (4 cars, one plant batch) through ``SB3VecEnv``, reward
-  shaping and the policy's observation scaler, i.e. ``drivers.training`` as ``train`` uses it;
+  shaping and the policy's observation scaler, i.e. ``aerohandling.drivers.training`` as ``train``
+  uses it;
 - ``ours N=32``: the same at the shipped policy's N (``docs/learned_driver.md``);
 - ``highway-env N=4``: ``lane-keeping-v0`` (Dict observation flattened), 4 copies in SB3's
   ``DummyVecEnv`` (``make_vec_env``), if highway-env is installed. domain.md quotes 3.4k
@@ -28,7 +29,7 @@ import warnings
 def _ppo_kwargs(n_envs: int) -> dict:
     import torch as th
 
-    from drivers.training import PPO_DEFAULTS
+    from aerohandling.drivers.training import PPO_DEFAULTS
 
     hp = dict(PPO_DEFAULTS)
     hp["batch_size"] = min(hp["batch_size"], hp["n_steps"] * n_envs)
@@ -45,8 +46,13 @@ def _time_learn(model, steps: int) -> float:
 def ours(n_envs: int, steps: int) -> float:
     from stable_baselines3 import PPO
 
-    from drivers.rl_components import make_vec_env
-    from drivers.training import DEFAULT_ENV_OPTIONS, RewardShaping, TrainConfig, _build_model
+    from aerohandling.drivers.rl_components import make_vec_env
+    from aerohandling.drivers.training import (
+        DEFAULT_ENV_OPTIONS,
+        RewardShaping,
+        TrainConfig,
+        _build_model,
+    )
 
     cfg = TrainConfig(n_envs=n_envs)
     env = make_vec_env(n_envs, 0, DEFAULT_ENV_OPTIONS, RewardShaping())

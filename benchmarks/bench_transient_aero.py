@@ -9,13 +9,13 @@ import timeit
 
 import numpy as np
 
-from aero_models.ahmed import fig7, load_aero_params
-from aero_models.transient import (
+from aerohandling.aero_models.ahmed import load_aero_params
+from aerohandling.aero_models.transient import (
     PrescribedMotion,
     TransientAeroModel,
     full_scale,
-    ride_coupling,
 )
+from aerohandling.envs.coupling import fig7, ride_coupling
 
 
 def _best(fn, number: int, repeat: int = 5) -> float:

@@ -1,0 +1,2 @@
+"""Shipped parameter files (package data): vehicles, aero sets, driver profiles, campaigns,
+sessions."""

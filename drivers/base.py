@@ -11,7 +11,7 @@ Keys the lane-keeping environments put in ``info`` (all SI, ISO 8855 signs):
 - always: ``time`` (s), ``dt`` (s), ``speed`` (m/s), ``action_mode`` ('angle_rate' or
   'torque'), ``action_scale`` (physical units per unit action), ``distance`` (m along the lane)
 - privileged (``privileged_info=True``): ``state`` (plant state, shape (20,), order
-  ``envs.vehicle.STATES``), ``aero_loads`` (shape (5,) [F_y, M_z, M_x, F_z, M_y] at the CG),
+  ``aerohandling.vehicle.STATES``), ``aero_loads`` (shape (5,) [F_y, M_z, M_x, F_z, M_y] at the CG),
   ``preview_distances`` (m, shape (K,)) and ``preview_curvature`` (1/m, shape (K,)) of the lane
   ahead, ``lane_offset_preview`` (m), ``vehicle_params`` (the VehicleParams, at reset only)
 """

@@ -1,10 +1,10 @@
 """A trained stable-baselines3 policy (PPO or SAC) as a lane-keeping :class:`Driver`.
 
 ``LearnedDriver(path)`` loads a policy saved by ``aerohandling train`` (or
-``drivers.training.train``) on the CPU and steers with its deterministic action. It is not
-privileged: it sees only the observation (``envs.lane_keep`` documents the channels) and the
-public ``info`` keys. The observation scaling is part of the policy (``ObservationScaler``),
-so there are no normalisation statistics to load beside the ``.zip``.
+``aerohandling.drivers.training.train``) on the CPU and steers with its deterministic action. It is
+not privileged: it sees only the observation (``aerohandling.envs.lane_keep`` documents the
+channels) and the public ``info`` keys. The observation scaling is part of the policy
+(``ObservationScaler``), so there are no normalisation statistics to load beside the ``.zip``.
 
 Without a path it loads the shipped policy, ``drivers/policies/lane_keep_ppo.zip``
 (reproduce command and figures in ``drivers/policies/README.md``).
@@ -12,8 +12,12 @@ Without a path it loads the shipped policy, ``drivers/policies/lane_keep_ppo.zip
 
 from __future__ import annotations
 
+import contextlib
+import importlib
+import sys
 import warnings
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +25,7 @@ import numpy as np
 
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
 DEFAULT_POLICY = POLICY_DIR / "lane_keep_ppo.zip"
-META_KEY = "aerohandling_meta"  # same as drivers.training.META_KEY
+META_KEY = "aerohandling_meta"  # same as aerohandling.drivers.training.META_KEY
 
 # replaced at load time: schedules are only needed to continue training, and a pickled
 # schedule from another version must not stop a policy from loading
@@ -31,6 +35,32 @@ _CUSTOM_OBJECTS = {
     "clip_range": lambda _: 0.0,
     "clip_range_vf": None,
 }
+
+
+# module paths of policies saved before the single import root (0.1.0): pickled classes name
+# e.g. ``drivers.rl_components.ObservationScaler``
+LEGACY_MODULES = {
+    "drivers": "aerohandling.drivers",
+    "drivers.rl_components": "aerohandling.drivers.rl_components",
+    "drivers.training": "aerohandling.drivers.training",
+}
+
+
+@contextlib.contextmanager
+def legacy_module_paths() -> Iterator[None]:
+    """While active, the pre-0.1.0 module paths of :data:`LEGACY_MODULES` import as their
+    ``aerohandling.*`` modules, so that older policy files unpickle. Names that another
+    package already owns are left alone."""
+    added = []
+    for old, new in LEGACY_MODULES.items():
+        if old not in sys.modules:
+            sys.modules[old] = importlib.import_module(new)
+            added.append(old)
+    try:
+        yield
+    finally:
+        for old in added:
+            sys.modules.pop(old, None)
 
 
 def _policy_algo(data: dict[str, Any]) -> str:
@@ -80,7 +110,8 @@ class LearnedDriver:
         from stable_baselines3.common.save_util import load_from_zip_file
 
         try:
-            data, _, _ = load_from_zip_file(self.path, device="cpu", print_system_info=False)
+            with legacy_module_paths():
+                data, _, _ = load_from_zip_file(self.path, device="cpu", print_system_info=False)
         except Exception as err:  # a zip that is not an SB3 save
             raise ValueError(
                 f"LearnedDriver: cannot read {str(self.path)!r} as a "
@@ -92,7 +123,7 @@ class LearnedDriver:
             )
         self.algo = _policy_algo(data)
         cls = {"ppo": PPO, "sac": SAC}[self.algo]
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), legacy_module_paths():
             warnings.simplefilter("ignore")  # SB3 warns about the replaced schedules
             model = cls.load(self.path, device="cpu", custom_objects=_CUSTOM_OBJECTS)
         self.policy = model.policy

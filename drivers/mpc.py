@@ -2,7 +2,8 @@
 
 Formulation (details, weights and figures in ``docs/mpc.md``):
 
-- prediction model: the plant's lateral part (``drivers.prediction``), exact ZOH at the MPC
+- prediction model: the plant's lateral part (``aerohandling.drivers.prediction``), exact ZOH at
+the MPC
   step; ``model='linear'`` linearises the linear configuration once (LTI, the QP matrices are
   built once), ``model='successive'`` re-linearises the nonlinear plant (Magic Formula tyres,
   friction, EPS deadband) at the current state and input every ``relinearize_every`` solves;
@@ -45,8 +46,8 @@ import casadi as ca
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-from envs.vehicle import plant as pl
-from envs.vehicle.params import VehicleParams
+from aerohandling.vehicle import plant as pl
+from aerohandling.vehicle.params import VehicleParams
 
 from .observer import (
     DEFAULT_NOISE,

@@ -1,7 +1,7 @@
 """Disturbance observer: a Kalman filter for slowly varying aero side force and yaw moment.
 
-The plant's lateral model (:mod:`drivers.prediction`) is augmented with two random-walk states,
-the aero side force F_y (N) and yaw moment M_z (N m) at the CG::
+The plant's lateral model (:mod:`aerohandling.drivers.prediction`) is augmented with two
+random-walk states, the aero side force F_y (N) and yaw moment M_z (N m) at the CG::
 
     x_{k+1} = Ad x_k + Bd u_k + Ed_d d_k + Ed_kappa kappa_k + cd,      d_{k+1} = d_k + v_k
     z_k     = Cm x_k + Dm u_{k-1} + Fm_d d_k + Fm_kappa kappa_{k-1} + cm + n_k
@@ -24,7 +24,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-from envs.vehicle import plant as pl
+from aerohandling.vehicle import plant as pl
 
 from .prediction import LATERAL_STATES, DiscreteModel, lateral_state
 

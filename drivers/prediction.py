@@ -1,9 +1,9 @@
 """Prediction models for the MPC driver: the plant's lateral part, discretised and condensed.
 
 The model is derived from the plant, never re-derived: :func:`lateral_model` takes the
-Jacobians of ``envs.vehicle.plant.derivatives`` (``envs.vehicle.linearize``) at an operating
-point and keeps the lateral states (the ride states 12-19 are decoupled in the linear model;
-in a linearisation of the nonlinear plant they are frozen at the operating point)::
+Jacobians of ``aerohandling.vehicle.plant.derivatives`` (``aerohandling.vehicle.linearize``) at an
+operating point and keeps the lateral states (the ride states 12-19 are decoupled in the linear
+model; in a linearisation of the nonlinear plant they are frozen at the operating point)::
 
     lateral state (index in the plant state): vy (0), r (1), phi (2), p (3), y (4), psi (5),
     alpha_f (6), alpha_r (7), theta_sw (8), theta_p (10), omega_p (11)
@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from envs.vehicle import plant as pl
-from envs.vehicle.params import VehicleParams
+from aerohandling.vehicle import plant as pl
+from aerohandling.vehicle.params import VehicleParams
 
 LATERAL_INDEX = (pl.VY, pl.R, pl.PHI, pl.P, pl.Y, pl.PSI, pl.AF, pl.AR, pl.TSW, pl.TP, pl.WP)
 LATERAL_STATES = tuple(pl.STATES[i] for i in LATERAL_INDEX)

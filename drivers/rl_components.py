@@ -1,5 +1,5 @@
-"""The torch / stable-baselines3 parts of the learned driver (``drivers.training`` imports
-them only when it trains, so the CLI and the configuration stay light).
+"""The torch / stable-baselines3 parts of the learned driver (``aerohandling.drivers.training``
+imports them only when it trains, so the CLI and the configuration stay light).
 
 Saved policies refer to :class:`ObservationScaler` (and, until loaded with replacements, to
 :class:`LinearSchedule`) by this module's path: keep the names.
@@ -21,10 +21,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
-from envs.sb3 import SB3VecEnv
-from envs.vector import LaneKeepVectorEnv
+from aerohandling.envs.sb3 import SB3VecEnv
+from aerohandling.envs.vector import LaneKeepVectorEnv
 
-from .training import RewardShaping, evaluate_batched
+from .rl_common import RewardShaping, evaluate_batched
 
 
 class ObservationScaler(BaseFeaturesExtractor):

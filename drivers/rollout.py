@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from envs.lane_keep import LaneKeepEnv
-from envs.vehicle import plant as pl
+from aerohandling.envs.lane_keep import LaneKeepEnv
+from aerohandling.vehicle import plant as pl
 
 from .base import Driver
 

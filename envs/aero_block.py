@@ -6,25 +6,26 @@ along the road. Outputs: aero loads at the CG in the plant's input convention,
 nose up)], plus the motion-induced vertical coupling for the ride model (Fig. 7 levels).
 
 Composition, all in coefficients about the aero reference point (ground, mid-wheelbase):
-C = wake fluctuations of the configuration (mean + fluctuation, ``aero_models.fluctuation``)
+C = wake fluctuations of the configuration (mean + fluctuation,
+``aerohandling.aero_models.fluctuation``)
   + quasi-steady lateral aero from the aero sideslip (vehicle motion, crosswind turbulence
-    and gusts, with the admittance lag; ``aero_models.lateral``),
+    and gusts, with the admittance lag; ``aerohandling.aero_models.lateral``),
 then loads F = q A C, M = q A L C, and the rigid-body transfer to the CG
-M_cg = M_ref + (r_ref - r_cg) x F (``envs.vehicle.loads_at_cg`` written out for speed).
+M_cg = M_ref + (r_ref - r_cg) x F (``aerohandling.vehicle.loads_at_cg`` written out for speed).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from aero_models.fluctuation import WakeFluctuationGenerator
-from aero_models.lateral import LateralAero, load_lateral_config
-from aero_models.wind import CrosswindGust, DrydenTurbulence
+from aerohandling.aero_models.fluctuation import WakeFluctuationGenerator
+from aerohandling.aero_models.lateral import LateralAero, load_lateral_config
+from aerohandling.aero_models.wind import CrosswindGust, DrydenTurbulence
+from aerohandling.vehicle import VehicleParams
+from aerohandling.vehicle import plant as pl
+from aerohandling.vehicle.ride import RideAeroCoupling
 
 from .config import LaneKeepConfig
-from .vehicle import VehicleParams
-from .vehicle import plant as pl
-from .vehicle.ride import RideAeroCoupling
 
 # hatchback volume and the integral of (x^2 + z^2) dV for the added-mass terms [est]:
 # a 4.23 x 1.75 x 1.45 m box filled to 70 %, and V (L^2 + H^2) / 12
@@ -77,8 +78,10 @@ class AeroLoads:
         self.wind = np.zeros((n, 2))
         self.ride_coupling = None
         if cfg.aero_vertical != "none":
-            from aero_models.ahmed import load_aero_params
-            from aero_models.transient import TransientAeroModel, ride_coupling
+            from aerohandling.aero_models.ahmed import load_aero_params
+            from aerohandling.aero_models.transient import TransientAeroModel
+
+            from .coupling import ride_coupling
 
             model = TransientAeroModel(load_aero_params(), kind="fum")
             self.ride_coupling: RideAeroCoupling | None = ride_coupling(

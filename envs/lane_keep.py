@@ -1,12 +1,12 @@
 """``aerohandling/LaneKeep-v0``: hold the lane at 120 km/h under aerodynamic disturbances.
 
 The environment composes three blocks that do not reach into each other: the vehicle plant
-(``envs.vehicle``), the aero loads (``envs.aero_block.AeroLoads``: wake fluctuations of the
-selected configuration, quasi-steady lateral aero from the aero sideslip, crosswind
-turbulence and gusts, mean loads, optional motion-induced vertical aero) and the scenario
+(``aerohandling.vehicle``), the aero loads (``aerohandling.envs.aero_block.AeroLoads``: wake
+fluctuations of the selected configuration, quasi-steady lateral aero from the aero sideslip,
+crosswind turbulence and gusts, mean loads, optional motion-induced vertical aero) and the scenario
 (lane geometry, optional ISO 8608 road, open-loop weave). ``LaneKeepCore`` steps N cars at
-once; ``LaneKeepEnv`` is the core with N = 1 and ``envs.vector.LaneKeepVectorEnv`` the core
-with N cars, so both run the same arithmetic and car i of a batch equals a single env with
+once; ``LaneKeepEnv`` is the core with N = 1 and ``aerohandling.envs.vector.LaneKeepVectorEnv`` the
+core with N cars, so both run the same arithmetic and car i of a batch equals a single env with
 the same seed, bit for bit.
 
 **Action** (Box [-1, 1], shape (1,), float32): with ``action_mode='angle_rate'`` the
@@ -36,7 +36,7 @@ w_a a^2`` (weights in ``LaneKeepConfig.reward``; tol = (lane_width - car_width)/
 6000 = 60 s, by gymnasium's TimeLimit; the vector env truncates itself, default 6000).
 
 **Info**: ``time``, ``dt``, ``speed``, ``action_mode``, ``action_scale``, ``distance``; with
-``privileged_info=True`` also ``state`` (plant state, order ``envs.vehicle.STATES``),
+``privileged_info=True`` also ``state`` (plant state, order ``aerohandling.vehicle.STATES``),
 ``aero_loads`` ([F_y, M_z, M_x, F_z, M_y] at the CG), ``aero_coefficients``,
 ``preview_distances`` and ``preview_curvature``, and at reset ``vehicle_params``.
 """
@@ -50,13 +50,14 @@ import numba
 import numpy as np
 from gymnasium import spaces
 
+from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle
+from aerohandling.vehicle import plant as pl
+from aerohandling.vehicle.analysis import steady_cornering
+from aerohandling.vehicle.road import RoadProfile
+
 from .aero_block import AeroLoads
 from .config import LaneKeepConfig, make_config
 from .scenarios import Lane, make_lane
-from .vehicle import PlantOptions, VehiclePlant, load_vehicle
-from .vehicle import plant as pl
-from .vehicle.analysis import steady_cornering
-from .vehicle.road import RoadProfile
 
 OBS_NAMES_BASE = ("y", "psi", "r", "a_y", "theta_sw", "T_sw", "U")
 _OBS_LOW = np.array([-5.0, -1.0, -2.0, -20.0, -8.0, -30.0, 0.0])
@@ -304,6 +305,13 @@ class LaneKeepEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
             return None
-        from .render import render_top_view
+        from .render import VIEW_AHEAD, render_top_view
 
-        return render_top_view(self.core, np.array(self._history))
+        core = self.core
+        centre = core.lane.preview_offset(
+            np.array([core.s[0]]), np.zeros(1), np.zeros(1), np.maximum(VIEW_AHEAD, 1e-3)
+        )[0]
+        return render_top_view(
+            core.plant.x[0], float(core.t[0]), centre, core.cfg.lane_width, core.cfg.car_width,
+            np.array(self._history),
+        )  # fmt: skip

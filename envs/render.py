@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-if TYPE_CHECKING:
-    from .lane_keep import LaneKeepCore
+from aerohandling.vehicle import plant as pl
 
 _FIG = None
 
@@ -24,22 +21,32 @@ def _figure():
     return _FIG
 
 
-def render_top_view(core: LaneKeepCore, history: np.ndarray) -> np.ndarray:
-    """RGB image (H, W, 3) uint8. ``history`` rows: t, y, psi, theta_sw, T_sw, F_y, M_z, M_x."""
-    from envs.vehicle import plant as pl
+#: Distances (m, from the car) at which the view draws the lane.
+VIEW_AHEAD = np.linspace(-10.0, 60.0, 71)
 
+
+def render_top_view(
+    x: np.ndarray,
+    t: float,
+    centre: np.ndarray,
+    lane_width: float,
+    car_width: float,
+    history: np.ndarray,
+) -> np.ndarray:
+    """RGB image (H, W, 3) uint8 of one car.
+
+    ``x``: plant state (20,), order ``aerohandling.vehicle.STATES``; ``t``: time (s);
+    ``centre``: lateral position of the lane centre (m) at :data:`VIEW_AHEAD`; ``lane_width``,
+    ``car_width`` in m. ``history`` rows: t, y, psi, theta_sw, T_sw, F_y, M_z, M_x.
+    """
     fig = _figure()
     top = fig.add_axes((0.05, 0.1, 0.35, 0.85))
-    x = core.plant.x[0]
-    half_lane = core.cfg.lane_width / 2
-    ahead = np.linspace(-10.0, 60.0, 71)
-    centre = core.lane.preview_offset(
-        np.array([core.s[0]]), np.zeros(1), np.zeros(1), np.maximum(ahead, 1e-3)
-    )[0]
+    half_lane = lane_width / 2
+    ahead = VIEW_AHEAD
     for off, style in ((0.0, "--"), (half_lane, "-"), (-half_lane, "-")):
         top.plot(centre + off, ahead, "k" + style, lw=1)
     # car body: columns (lateral, forward) in the car frame, then yawed by psi, offset by y
-    L, W = 4.2, core.cfg.car_width
+    L, W = 4.2, car_width
     lat = np.array([-W / 2, W / 2, W / 2, -W / 2])
     fwd = np.array([-L / 3, -L / 3, 2 * L / 3, 2 * L / 3])
     c, s = np.cos(x[pl.PSI]), np.sin(x[pl.PSI])
@@ -47,7 +54,7 @@ def render_top_view(core: LaneKeepCore, history: np.ndarray) -> np.ndarray:
     top.set_xlim(-4, 4)
     top.set_ylim(-10, 60)
     top.set_xlabel("lateral, m (left <-)")
-    top.set_title(f"t = {core.t[0]:.2f} s, y = {x[pl.Y]:+.3f} m", fontsize=9)
+    top.set_title(f"t = {t:.2f} s, y = {x[pl.Y]:+.3f} m", fontsize=9)
     top.invert_xaxis()
     if history.size:
         t = history[:, 0]

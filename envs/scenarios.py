@@ -16,7 +16,8 @@ Scenarios:
 - ``weave``: ISO 13674-1 on-centre weave on a straight: the environment steers itself with a
   0.2 Hz sine of the steering-wheel angle whose amplitude gives ~2 m/s^2 peak lateral
   acceleration (from the linear steady-state gain); the driver's action is ignored.
-- ``crosswind_gust``: a straight with an ISO 12021-like crosswind zone (see aero_models.wind).
+- ``crosswind_gust``: a straight with an ISO 12021-like crosswind zone (see
+aerohandling.aero_models.wind).
 - ``lane_change``: a single lane change of 3.5 m to the left over 80 m (cosine shape) at 200 m.
 """
 

@@ -51,6 +51,12 @@ class LaneKeepVectorEnv(VectorEnv):
         self._seed_rng = np.random.default_rng()
         self.render_mode = None
 
+    @property
+    def state(self) -> np.ndarray:
+        """Plant state of every car after the last step, (N, 20), order
+        ``aerohandling.vehicle.STATES`` (a copy: writing to it does not change the cars)."""
+        return self.core.plant.x.copy()
+
     def _new_seeds(self, k: int) -> np.ndarray:
         return self._seed_rng.integers(0, 2**63 - 1, size=k)
 

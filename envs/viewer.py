@@ -1,7 +1,7 @@
 """Real-time pygame drawing of a lane-keeping car: the driver's view, a top view, a HUD.
 
-This module only draws (no events, no timing); ``evaluation.hil`` owns the window and the
-loop. :class:`DriverView` paints, on a pygame ``Surface``:
+This module only draws (no events, no timing); ``aerohandling.evaluation.hil`` owns the window and
+the loop. :class:`DriverView` paints, on a pygame ``Surface``:
 
 - the driver's view: the lane ahead in perspective from the driver's eye (pin-hole camera,
   horizontal field of view ``fov_deg``, eye ``eye_height`` above the road), computed from the
@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pygame
 
-from .vehicle import plant as pl
+from aerohandling.vehicle import plant as pl
 
 if TYPE_CHECKING:
     from .lane_keep import LaneKeepCore
@@ -116,7 +116,7 @@ class Hud:
 
 
 class DriverView:
-    """Draws the scene for one car of a :class:`~envs.lane_keep.LaneKeepCore` (car 0)."""
+    """Draws the scene for car 0 of a :class:`~aerohandling.envs.lane_keep.LaneKeepCore`."""
 
     def __init__(
         self,

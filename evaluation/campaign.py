@@ -1,7 +1,7 @@
 """Campaigns: configurations x drivers x seeds x scenarios, from a YAML file.
 
 The same seed drives the same turbulence, road, wake noise and initial state for every
-configuration (common random numbers, see ``envs.lane_keep``), so comparisons between
+configuration (common random numbers, see ``aerohandling.envs.lane_keep``), so comparisons between
 configurations are paired by seed. Each run is independent and seeded: serial, process-pool
 and Ray backends give bit-identical metrics.
 
@@ -14,7 +14,7 @@ Campaign file (YAML)::
       mpc: {type: mpc}
       human: {type: two_point, profile: average}
     seeds: 10                              # or an explicit list
-    env: {road_class: A}                   # options for every run (envs.config)
+    env: {road_class: A}                   # options for every run (aerohandling.envs.config)
     scenarios:                             # label -> {scenario, duration, env, drivers}
       straight: {scenario: straight, duration: 60}
       weave: {scenario: weave, duration: 30, drivers: [open_loop]}
@@ -32,10 +32,10 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from aerohandling import __version__
-from aerohandling.config import ConfigError, config_path, read_yaml, validate_mapping
-from envs.config import CONFIGURATIONS, LaneKeepConfig
-from envs.scenarios import SCENARIOS
-from evaluation.metrics import METRICS
+from aerohandling.core.config import ConfigError, config_path, read_yaml, validate_mapping
+from aerohandling.envs.config import CONFIGURATIONS, LaneKeepConfig
+from aerohandling.envs.scenarios import SCENARIOS
+from aerohandling.evaluation.metrics import METRICS
 
 from .store import RunKey
 

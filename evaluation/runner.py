@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from drivers.registry import build_driver
-from drivers.rollout import rollout
-from evaluation.metrics import METRICS, compute_metrics
+from aerohandling.drivers.registry import build_driver
+from aerohandling.drivers.rollout import rollout
+from aerohandling.evaluation.metrics import METRICS, compute_metrics
 
 from .campaign import CampaignSpec
 from .store import ResultStore, RunKey, RunResult
@@ -161,8 +161,6 @@ def _run_ray(data, jobs, finish, workers: int | None, address: str | None) -> No
             kwargs["address"] = address
         else:
             kwargs["num_cpus"] = workers or os.cpu_count() or 1
-        root = str(Path(__file__).resolve().parent.parent)
-        kwargs["runtime_env"] = {"env_vars": {"PYTHONPATH": root}}
         ray.init(**kwargs)
         started = True
     try:

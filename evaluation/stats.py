@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import bootstrap
 
-from evaluation.metrics import METRICS
+from aerohandling.evaluation.metrics import METRICS
 
 from .campaign import ATTRIBUTES, CampaignSpec
 

@@ -19,17 +19,17 @@ import pygame  # noqa: E402
 import pytest  # noqa: E402
 
 from aerohandling.cli import main  # noqa: E402
-from aerohandling.config import ConfigError  # noqa: E402
-from drivers.registry import OpenLoopDriver  # noqa: E402
-from drivers.rollout import CHANNELS, rollout  # noqa: E402
-from envs.config import CONFIGURATIONS  # noqa: E402
-from envs.lane_keep import LaneKeepEnv  # noqa: E402
-from evaluation.hil.analysis import ratings_summary, ratings_text  # noqa: E402
-from evaluation.hil.app import DriveOptions, run_session  # noqa: E402
-from evaluation.hil.controls import ControlOptions, SteeringControls  # noqa: E402
-from evaluation.hil.loop import drive_episode  # noqa: E402
-from evaluation.hil.ratings import RatingForm  # noqa: E402
-from evaluation.hil.session import (  # noqa: E402
+from aerohandling.core.config import ConfigError  # noqa: E402
+from aerohandling.drivers.registry import OpenLoopDriver  # noqa: E402
+from aerohandling.drivers.rollout import CHANNELS, rollout  # noqa: E402
+from aerohandling.envs.config import CONFIGURATIONS  # noqa: E402
+from aerohandling.envs.lane_keep import LaneKeepEnv  # noqa: E402
+from aerohandling.evaluation.hil.analysis import ratings_summary, ratings_text  # noqa: E402
+from aerohandling.evaluation.hil.app import DriveOptions, run_session  # noqa: E402
+from aerohandling.evaluation.hil.controls import ControlOptions, SteeringControls  # noqa: E402
+from aerohandling.evaluation.hil.loop import drive_episode  # noqa: E402
+from aerohandling.evaluation.hil.ratings import RatingForm  # noqa: E402
+from aerohandling.evaluation.hil.session import (  # noqa: E402
     SessionSpec,
     balance,
     is_balanced,
@@ -37,9 +37,9 @@ from evaluation.hil.session import (  # noqa: E402
     make_schedule,
     williams_square,
 )
-from evaluation.hil.timing import LatencyMeter, Pacer  # noqa: E402
-from evaluation.metrics import METRICS  # noqa: E402
-from evaluation.store import ResultStore, RunKey, RunResult  # noqa: E402
+from aerohandling.evaluation.hil.timing import LatencyMeter, Pacer  # noqa: E402
+from aerohandling.evaluation.metrics import METRICS  # noqa: E402
+from aerohandling.evaluation.store import ResultStore, RunKey, RunResult  # noqa: E402
 
 KD, KU = pygame.KEYDOWN, pygame.KEYUP
 ANY_METRICS = [n for n, m in METRICS.items() if m.scenario == "any"]
@@ -215,7 +215,8 @@ def test_joystick_reaches_the_plant_within_one_control_step(pg):
 
 
 def test_recorder_matches_the_campaign_rollout(pg):
-    """With no input the real-time loop records exactly what drivers.rollout records."""
+    """With no input the real-time loop records exactly what aerohandling.drivers.rollout
+    records."""
     env = _env(configuration="combi_lamp_vg", road_class="A")
     clk = FakeClock()
     controls = SteeringControls(ControlOptions())
@@ -544,7 +545,7 @@ def test_cli_errors(tmp_path, capsys):
 def test_free_drive_from_the_cli(tmp_path, monkeypatch, capsys):
     import dataclasses
 
-    import evaluation.hil.app as app
+    import aerohandling.evaluation.hil.app as app
 
     real = app.run_session
     clk = FakeClock()
@@ -567,7 +568,7 @@ def test_free_drive_from_the_cli(tmp_path, monkeypatch, capsys):
 
 
 def test_viewer_draws_every_driven_scenario(pg):
-    from envs.viewer import DriverView, Hud
+    from aerohandling.envs.viewer import DriverView, Hud
 
     surf = pygame.Surface((800, 500))
     view = DriverView((800, 500))

@@ -6,12 +6,12 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import envs  # noqa: F401  (registers aerohandling/LaneKeep-v0)
-from envs.lane_keep import LaneKeepEnv
-from envs.sb3 import SB3VecEnv
-from envs.scenarios import SCENARIOS
-from envs.vector import LaneKeepVectorEnv
-from envs.vehicle import plant as pl
+import aerohandling.envs  # noqa: F401  (registers aerohandling/LaneKeep-v0)
+from aerohandling.envs.lane_keep import LaneKeepEnv
+from aerohandling.envs.sb3 import SB3VecEnv
+from aerohandling.envs.scenarios import SCENARIOS
+from aerohandling.envs.vector import LaneKeepVectorEnv
+from aerohandling.vehicle import plant as pl
 
 
 def _rollout(env, seed, steps, policy=None):
@@ -47,7 +47,7 @@ def test_sb3_env_checker_passes():
 
 
 def test_make_forms_and_registration():
-    env = gym.make("envs:aerohandling/LaneKeep-v0", configuration="combi_lamp_vg")
+    env = gym.make("aerohandling.envs:aerohandling/LaneKeep-v0", configuration="combi_lamp_vg")
     assert env.spec.max_episode_steps == 6000
     assert env.unwrapped.config.configuration == "combi_lamp_vg"
     obs, _ = env.reset(seed=0)

@@ -10,11 +10,11 @@ import pytest
 import yaml
 
 from aerohandling.cli import main
-from aerohandling.config import ConfigError
-from evaluation.campaign import CampaignSpec, load_campaign
-from evaluation.evaluate import evaluate
-from evaluation.stats import decide, mean_ci, paired_relative_change
-from evaluation.store import ResultStore, RunKey, RunResult, StoreError
+from aerohandling.core.config import ConfigError
+from aerohandling.evaluation.campaign import CampaignSpec, load_campaign
+from aerohandling.evaluation.evaluate import evaluate
+from aerohandling.evaluation.stats import decide, mean_ci, paired_relative_change
+from aerohandling.evaluation.store import ResultStore, RunKey, RunResult, StoreError
 
 SMALL = {
     "name": "small",
@@ -117,7 +117,7 @@ def test_campaign_verdicts_store_and_resume(tmp_path):
 
 
 def test_interrupted_campaign_resumes_without_redoing(tmp_path, monkeypatch):
-    import evaluation.runner as runner
+    import aerohandling.evaluation.runner as runner
 
     calls = {"n": 0}
     real = runner.execute_run
@@ -147,7 +147,7 @@ def test_identical_configurations_are_unchanged(tmp_path):
     with ResultStore(out / "results.sqlite") as st:
         rows = [r for r in st.metric_rows("small") if r["configuration"] == "baseline"]
     twin = [{**r, "configuration": "combi_lamp_vg"} for r in rows]
-    from evaluation.stats import summarise
+    from aerohandling.evaluation.stats import summarise
 
     summary = summarise(spec, rows + twin)
     assert summary["verdicts"] and all(v.verdict == "unchanged" for v in summary["verdicts"])

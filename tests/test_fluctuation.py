@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from aero_models import fluctuation as fl
-from aerohandling.bundle import write_bundle
-from aerohandling.config import ConfigError
+from aerohandling.aero_models import fluctuation as fl
+from aerohandling.core.config import ConfigError
+from aerohandling.identification.wake_spectra import calibrate
+from aerohandling.measurements.bundle import write_bundle
 
 FS = 100.0  # full-scale generator rate, Hz
 
@@ -341,7 +342,7 @@ def test_calibration_reproduces_the_measured_psd(tmp_path, pressures):
         runs[f"r{i}"] = sig
     body = {"L_m": sc.length.value, "A_m2": sc.area.value, "U_mps": sc.speed.value}
     path = write_bundle(tmp_path / "loads.csv.gz", "load_time_series", FS, runs, body=body)
-    fit = fl.calibrate(path, "baseline", name="fitted")
+    fit = calibrate(path, "baseline", name="fitted")
     assert fit.name == "fitted"
     assert "loads.csv.gz" in fit.antisymmetric.components[0].rms.source
     channels = fl.CHANNELS if pressures else fl.LOAD_CHANNELS
@@ -374,14 +375,14 @@ def test_calibration_of_a_scale_model_record_with_balance(tmp_path):
     runs = {f"r{i}": {c: rec.C[i, :, k] for k, c in enumerate(fl.LOAD_CHANNELS)} for i in range(2)}
     body = {"L_m": sc.length.value, "A_m2": sc.area.value, "U_mps": 40.0}
     path = write_bundle(tmp_path / "wt.csv", "load_time_series", fs, runs, body=body)
-    fit = fl.calibrate(path, "baseline", scale="model", balance=True)
+    fit = calibrate(path, "baseline", scale="model", balance=True)
     for lo, hi in CAL_BANDS_ST[1:]:
         r = band_power_st(fit, "CMZ", lo, hi, 100) / band_power_st(truth, "CMZ", lo, hi, 100)
         assert abs(r - 1) < 0.2, f"St {lo}-{hi}: {r:.3f}"
 
 
 def test_calibrate_refuses_other_kinds(tmp_path):
-    from aerohandling.bundle import BundleError
+    from aerohandling.measurements.bundle import BundleError
 
     path = write_bundle(
         tmp_path / "veh.csv",
@@ -390,7 +391,7 @@ def test_calibrate_refuses_other_kinds(tmp_path):
         {k: np.zeros(100) for k in ("delta_sw", "v", "r", "ay")},
     )
     with pytest.raises(BundleError, match="load_time_series"):
-        fl.calibrate(path)
+        calibrate(path)
 
 
 def test_pickle_round_trip_continues_the_stream():

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from aerohandling.config import ConfigError
-from drivers.base import Driver
-from drivers.human import (
+from aerohandling.core.config import ConfigError
+from aerohandling.drivers.base import Driver
+from aerohandling.drivers.human import (
     HUMAN_MODELS,
     CrossoverDriver,
     CrossoverParams,
@@ -28,8 +28,8 @@ from drivers.human import (
     neuromuscular_matrices,
     profile_names,
 )
-from drivers.rollout import rollout
-from evaluation.metrics import get_metric
+from aerohandling.drivers.rollout import rollout
+from aerohandling.evaluation.metrics import get_metric
 
 DT = 0.01
 SPEED = 120 / 3.6

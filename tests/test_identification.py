@@ -1,4 +1,4 @@
-"""Identification (evaluation.identification): statistics, the loop on the shipped example,
+"""Identification (aerohandling.identification): statistics, the loop on the shipped example,
 the CLI end to end, refusals of malformed bundles, determinism."""
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ import pytest
 from scipy import signal
 
 from aerohandling.cli import main
-from evaluation.identification import EFFECTS, MODELS, identify
-from evaluation.identification.stats import (
+from aerohandling.identification import EFFECTS, MODELS, identify
+from aerohandling.identification.stats import (
     ccf_test,
     fit_noise,
     holm,
@@ -22,7 +22,7 @@ from evaluation.identification.stats import (
     nrmse,
     psd_peaks,
 )
-from evaluation.identification.synth import forced_oscillation, write
+from aerohandling.identification.synth import forced_oscillation, write
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "data" / "examples" / "ahmed_forced_oscillation.csv.gz"
@@ -181,7 +181,7 @@ def test_cli_end_to_end_and_deterministic(tmp_path, capsys):
 
 def test_cli_qum_steps_in_json(tmp_path, example_qum):
     """The JSON of a run with steps carries FORMAT.md §2's step fields."""
-    from evaluation.identification import write_outputs
+    from aerohandling.identification import write_outputs
 
     pj, ph = write_outputs(example_qum, tmp_path / "q")
     doc = json.loads(pj.read_text())

@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 
 from aerohandling.cli import main
-from evaluation.identification import identify
-from evaluation.identification.bench import (
+from aerohandling.identification import identify
+from aerohandling.identification.bench import (
     Trial,
     run,
     summarize,
     trials,
 )
-from evaluation.identification.synth import load_series, vehicle_test, write
+from aerohandling.identification.synth import load_series, vehicle_test, write
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMA = ROOT / "data" / "real" / "comma2k19_rav4_segment.csv"

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from aero_models import fluctuation as fl
-from aero_models.coefficients import (
+from aerohandling.aero_models import fluctuation as fl
+from aerohandling.aero_models.coefficients import (
     coefficients_to_loads,
     dynamic_pressure,
     frequency,
@@ -14,7 +14,7 @@ from aero_models.coefficients import (
     loads_to_coefficients,
     strouhal,
 )
-from aero_models.lateral import (
+from aerohandling.aero_models.lateral import (
     LateralAero,
     aero_sideslip,
     lateral_coefficients,

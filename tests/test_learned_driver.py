@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 
 from aerohandling.cli import main
-from drivers.base import Driver
-from drivers.learned import DEFAULT_POLICY, LearnedDriver
-from drivers.rollout import rollout
-from drivers.training import OBS_NAMES_BASE, RewardShaping, TrainConfig
-from envs.lane_keep import LaneKeepEnv
-from evaluation.metrics import sdlp
+from aerohandling.drivers.base import Driver
+from aerohandling.drivers.learned import DEFAULT_POLICY, LearnedDriver
+from aerohandling.drivers.rl_common import OBS_NAMES_BASE, RewardShaping
+from aerohandling.drivers.rollout import rollout
+from aerohandling.drivers.training import TrainConfig
+from aerohandling.envs.lane_keep import LaneKeepEnv
+from aerohandling.evaluation.metrics import sdlp
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +74,7 @@ def test_recovers_from_an_offset(driver: LearnedDriver) -> None:
 
 
 def test_observation_names_match_the_env() -> None:
-    import envs.lane_keep as lk
+    import aerohandling.envs.lane_keep as lk
 
     assert OBS_NAMES_BASE == lk.OBS_NAMES_BASE
 
@@ -129,7 +130,7 @@ def test_bad_training_options() -> None:
 
 
 def test_reward_shaping_and_car_groups() -> None:
-    from drivers.rl_components import make_vec_env
+    from aerohandling.drivers.rl_components import make_vec_env
 
     sh = RewardShaping()
     r = sh.reward(np.array([0.0, 0.001, 0.01, -0.01]), np.zeros(4), np.zeros(4))

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy import signal, stats
 
-import evaluation.metrics as M
-from evaluation.metrics import DEG, G0
+import aerohandling.evaluation.metrics as M
+from aerohandling.evaluation.metrics import DEG, G0
 
 FS = 100.0
 T60 = np.arange(0.0, 60.0, 1.0 / FS)  # 60 s, 6000 samples: whole cycles of 0.1-0.5 Hz

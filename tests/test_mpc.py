@@ -12,18 +12,18 @@ import math
 import numpy as np
 import pytest
 
-from drivers.base import Driver
-from drivers.mpc import LaneKeepingMPC, MPCDriver, MPCOptions
-from drivers.observer import DisturbanceObserver, sensor_measurements
-from drivers.prediction import (
+from aerohandling.drivers.base import Driver
+from aerohandling.drivers.mpc import LaneKeepingMPC, MPCDriver, MPCOptions
+from aerohandling.drivers.observer import DisturbanceObserver, sensor_measurements
+from aerohandling.drivers.prediction import (
     LATERAL_INDEX,
     LATERAL_STATES,
     condense,
     lateral_model,
     lateral_state,
 )
-from envs.vehicle import PlantOptions, VehiclePlant, load_vehicle
-from envs.vehicle import plant as pl
+from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle
+from aerohandling.vehicle import plant as pl
 
 DT = 0.01
 LANE_MARGIN = 1.75 - 0.9  # lane half-width minus half the car width, m

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drivers.mpc import MPCDriver
-from drivers.rollout import rollout
+from aerohandling.drivers.mpc import MPCDriver
+from aerohandling.drivers.rollout import rollout
 
 
 @pytest.mark.parametrize("configuration", ["baseline", "combi_lamp_vg"])

@@ -7,11 +7,11 @@ import pytest
 import yaml
 from scipy.signal import welch
 
-from aerohandling.config import ConfigError
-from envs.vehicle import PlantOptions, VehiclePlant, load_vehicle
-from envs.vehicle import plant as pl
-from envs.vehicle.params import load_ride
-from envs.vehicle.road import RoadProfile, iso8608_psd
+from aerohandling.core.config import ConfigError
+from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle
+from aerohandling.vehicle import plant as pl
+from aerohandling.vehicle.params import load_ride
+from aerohandling.vehicle.road import RoadProfile, iso8608_psd
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +121,7 @@ def test_bad_options_raise(vehicle):
 
 
 def _write(tmp_path, mutate) -> str:
-    from aerohandling.config import config_path
+    from aerohandling.core.config import config_path
 
     data = yaml.safe_load(config_path("vehicles", "hatchback_c_segment.yaml").read_text())
     mutate(data)

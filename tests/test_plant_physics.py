@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from envs.vehicle import (
+from aerohandling.vehicle import (
     HalfCar,
     PlantOptions,
     VehiclePlant,
@@ -14,8 +14,8 @@ from envs.vehicle import (
     pack_parameters,
     two_mass_estimates,
 )
-from envs.vehicle import plant as pl
-from envs.vehicle.analysis import closed_form, plant_figures, steady_cornering
+from aerohandling.vehicle import plant as pl
+from aerohandling.vehicle.analysis import closed_form, plant_figures, steady_cornering
 
 
 def modified(v, section: str, **values):

@@ -11,18 +11,18 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from aero_models.ahmed import fig7, load_aero_params, load_aero_set
-from aero_models.transient import (
+from aerohandling.aero_models.ahmed import load_aero_params, load_aero_set
+from aerohandling.aero_models.transient import (
     PrescribedMotion,
     TransientAeroModel,
     TransientAeroParams,
     equivalent_frequency,
     full_scale,
     mean_loads,
-    ride_coupling,
 )
-from envs.vehicle.params import load_ride
-from envs.vehicle.ride import HalfCar
+from aerohandling.envs.coupling import fig7, ride_coupling
+from aerohandling.vehicle.params import load_ride
+from aerohandling.vehicle.ride import HalfCar
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "ahmed_forced_oscillation"
 

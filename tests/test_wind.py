@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
-from aero_models import fluctuation as fl
-from aero_models.lateral import load_lateral_config
-from aero_models.wind import (
+from aerohandling.aero_models import fluctuation as fl
+from aerohandling.aero_models.lateral import load_lateral_config
+from aerohandling.aero_models.wind import (
     CrosswindGust,
     DrydenTurbulence,
     dryden_blocks,

@@ -2,7 +2,7 @@
 # four-DOF suspension "based on Kojima et al." (seed §2.3, ref. 15). The seed gives no numbers
 # for this suspension, so every value below is a documented estimate for a mid-size passenger
 # car of that length (per corner; both sides equal). SI units, theta nose up (seed sign).
-# Aero parameters: configs/aero/ahmed_12p5.yaml mapped with aero_models.transient.full_scale.
+# Aero parameters: configs/aero/ahmed_12p5.yaml mapped with aerohandling.aero_models.transient.full_scale.
 name: ahmed_x4_ride
 description: Ahmed model x4 (L = 4.18 m) on a passenger-car half-car, Fig. 7 of the seed
 speed: {value: 40.0, unit: m/s, estimate: true,

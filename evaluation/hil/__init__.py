@@ -8,13 +8,13 @@ Modules (pygame is imported only by those that draw or read devices):
   and input-to-plant latency (:class:`LatencyMeter`);
 - ``controls`` (pygame): keyboard / joystick events to the env action;
 - ``loop`` (pygame): one real-time run (:func:`drive_episode`), recording the channels of
-  ``drivers.rollout``;
+  ``aerohandling.drivers.rollout``;
 - ``ratings`` (pygame): the SAE J1441 rating form;
 - ``app`` (pygame): the window, its screens and :func:`run_session` (store writes);
 - ``analysis``: ratings beside metrics, paired statistics, correlations (the report of
   ``aerohandling evaluate --ratings``).
 
-Drawing of the scene itself lives in ``envs.viewer``. See docs/drive.md.
+Drawing of the scene itself lives in ``aerohandling.envs.viewer``. See docs/drive.md.
 """
 
 import importlib

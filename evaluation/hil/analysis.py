@@ -34,10 +34,10 @@ from typing import Any
 import numpy as np
 from scipy.stats import spearmanr, wilcoxon
 
-from evaluation.campaign import ATTRIBUTES
-from evaluation.metrics import METRICS
-from evaluation.stats import decide, mean_ci, paired_relative_change
-from evaluation.store import ResultStore, atomic_write_text
+from aerohandling.evaluation.campaign import ATTRIBUTES
+from aerohandling.evaluation.metrics import METRICS
+from aerohandling.evaluation.stats import decide, mean_ci, paired_relative_change
+from aerohandling.evaluation.store import ResultStore, atomic_write_text
 
 FORMAT = "aerohandling-ratings/1"
 ALPHA = 0.05
@@ -62,7 +62,7 @@ def _clean(v: Any) -> Any:
 
 def primary_metrics() -> dict[str, str]:
     """attribute -> the verdict metric the default campaign declares for it."""
-    from evaluation.campaign import load_campaign
+    from aerohandling.evaluation.campaign import load_campaign
 
     try:
         return {a: v.metric for a, v in load_campaign().verdicts.items()}

@@ -1,13 +1,13 @@
 """The ``aerohandling drive`` window and sessions: ready screen, real-time run, rating form.
 
-:func:`run_session` drives a :class:`~evaluation.hil.session.SessionSpec` run by run::
+:func:`run_session` drives a :class:`~aerohandling.evaluation.hil.session.SessionSpec` run by run::
 
     for each run of the schedule not yet in the store (resume):
         reset the run's env (its configuration, the block's seed)
         ready screen     "Car 417 - run 2 of 4", press Space / a wheel button / click
-        drive            evaluation.hil.loop.drive_episode, in real time
-        store            the run and its objective metrics (evaluation.metrics), one transaction
-        rating form      the session's attributes, SAE J1441 1-10 (if the session rates)
+        drive            aerohandling.evaluation.hil.loop.drive_episode, in real time
+        store            the run and its objective metrics (aerohandling.evaluation.metrics), one
+        transaction rating form      the session's attributes, SAE J1441 1-10 (if the session rates)
         store            the ratings (ResultStore.write_ratings, rater = --rater)
 
 Store key: campaign = the session's name, driver = ``human:<rater>``, scenario = the session's
@@ -37,9 +37,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from evaluation.campaign import code_version
-from evaluation.metrics import METRICS, compute_metrics
-from evaluation.store import ResultStore, RunKey, RunResult
+from aerohandling.evaluation.campaign import code_version
+from aerohandling.evaluation.metrics import METRICS, compute_metrics
+from aerohandling.evaluation.store import ResultStore, RunKey, RunResult
 
 from .loop import Aborted, Episode, drive_episode
 from .session import SessionSpec, Trial, is_balanced, make_schedule
@@ -125,7 +125,7 @@ class DriveApp:
         os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
         import pygame
 
-        from envs.viewer import DriverView, TextPainter
+        from aerohandling.envs.viewer import DriverView, TextPainter
 
         self.pg = pygame
         self.o = options
@@ -281,7 +281,7 @@ def _env(options: dict[str, Any]):
     """A LaneKeepEnv for ``options``, reused within the process (building one compiles and
     draws the aero model's tables, ~1-2 s; each run resets it with its seed, which fixes its
     whole state)."""
-    from envs.lane_keep import LaneKeepEnv
+    from aerohandling.envs.lane_keep import LaneKeepEnv
 
     key = json.dumps(options, sort_keys=True, default=str)
     env = _ENVS.pop(key, None)
@@ -314,8 +314,8 @@ def run_session(
     log: Callable[[str], None] | None = None,
 ) -> SessionResult:
     """Drive ``spec`` (see the module docstring) into ``out/results.sqlite``."""
-    from envs.vehicle import plant as pl
-    from envs.viewer import Hud
+    from aerohandling.envs.viewer import Hud
+    from aerohandling.vehicle import plant as pl
 
     from .timing import Pacer
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from aerohandling.argtypes import int_at_least, key_value, positive
+from aerohandling.core.argtypes import int_at_least, key_value, positive
 
 DEFAULT_OUT = Path("results") / "default"
 
@@ -26,8 +26,8 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def add_drive_parser(sub: argparse._SubParsersAction) -> None:
-    from envs.config import CONFIGURATIONS
-    from envs.scenarios import SCENARIOS
+    from aerohandling.envs.config import CONFIGURATIONS
+    from aerohandling.envs.scenarios import SCENARIOS
 
     dr = sub.add_parser(
         "drive",

@@ -6,7 +6,7 @@ Per control step k (period ``dt``, 100 Hz by default)::
     collect()               the input events since the last step, each with its stamp
     controls.action()       the action for this step (joystick servo / keys / torque)
     env.step(action)        the plant step that uses it (latency: stamp -> here)
-    record                  the channels of drivers.rollout.CHANNELS, as a Rollout
+    record                  the channels of aerohandling.drivers.rollout.CHANNELS, as a Rollout
     draw (every n-th step)  the driver's view, top view and HUD, then display flip
     pacer.done()            deadline accounting (missed if the work ran past the next release)
 
@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from drivers.rollout import CHANNELS, Rollout, log_step
-from envs.lane_keep import LaneKeepEnv
-from envs.vehicle import plant as pl
+from aerohandling.drivers.rollout import CHANNELS, Rollout, log_step
+from aerohandling.envs.lane_keep import LaneKeepEnv
+from aerohandling.vehicle import plant as pl
 
 from .controls import SteeringControls, is_abort
 from .timing import LatencyMeter, Pacer, TimingStats

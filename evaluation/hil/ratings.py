@@ -17,7 +17,7 @@ from typing import Any
 
 import pygame
 
-from envs.viewer import DIM, PANEL, TEXT, TextPainter, draw_panel
+from aerohandling.envs.viewer import DIM, PANEL, TEXT, TextPainter, draw_panel
 
 SCALE = tuple(range(1, 11))
 ANCHORS = {

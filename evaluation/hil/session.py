@@ -40,11 +40,11 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from aerohandling.config import config_path, read_yaml, validate_mapping
-from envs.config import CONFIGURATIONS, make_config
-from envs.scenarios import SCENARIOS
-from evaluation.campaign import ATTRIBUTES, check_env_options, check_names
-from evaluation.metrics import METRICS
+from aerohandling.core.config import config_path, read_yaml, validate_mapping
+from aerohandling.envs.config import CONFIGURATIONS, make_config
+from aerohandling.envs.scenarios import SCENARIOS
+from aerohandling.evaluation.campaign import ATTRIBUTES, check_env_options, check_names
+from aerohandling.evaluation.metrics import METRICS
 
 _FIXED_ENV = {"privileged_info", "configuration", "scenario", "max_episode_steps"}
 _SCHEDULE_KEY = 0x41422D42  # "AB-B": the schedule's stream, apart from anything else

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from aerohandling.bundle import Bundle, BundleError
+from aerohandling.measurements.bundle import Bundle, BundleError
 
 from .core import ALPHA, ChannelFit, ChannelProblem, Diagnosis, Finding, Param, Term
 from .effects import effects_for

@@ -21,7 +21,10 @@ from typing import Annotated, Any, TypeVar
 import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, ValidationError, model_validator
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+import aerohandling.configs as _configs
+
+#: The shipped parameter files (package data ``aerohandling.configs``).
+CONFIG_DIR = Path(_configs.__file__).resolve().parent
 
 
 class ConfigError(ValueError):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, model_validator
 
-from aerohandling.config import (
+from aerohandling.core.config import (
     ConfigError,
     Fraction,
     NonNegative,
@@ -183,7 +183,7 @@ def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
 def load_ride(name_or_path: str | Path) -> RideParamSet:
     """Load a ride-only parameter set (or the ride part of a vehicle file)."""
     path = _resolve(name_or_path, "vehicles")
-    from aerohandling.config import read_yaml, validate_mapping
+    from aerohandling.core.config import read_yaml, validate_mapping
 
     data = read_yaml(path)
     if isinstance(data, dict) and "chassis" in data:

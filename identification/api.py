@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from aerohandling.bundle import Bundle, BundleError, load_bundle
+from aerohandling.measurements.bundle import Bundle, BundleError, load_bundle
 
 from ._blas import single_threaded_blas
 from .core import DBIC_MAX, LoopResult, close_loop

@@ -6,11 +6,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from evaluation.store import StoreError
-
-from . import __version__
-from .argtypes import int_at_least, key_value, positive
-from .config import ConfigError
+from aerohandling import __version__
+from aerohandling.core.argtypes import int_at_least, key_value, positive
+from aerohandling.core.config import ConfigError
+from aerohandling.evaluation.store import StoreError
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -34,10 +33,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.ratings:
-        from evaluation.hil.cli import cmd_ratings
+        from aerohandling.evaluation.hil.cli import cmd_ratings
 
         return cmd_ratings(args)
-    from evaluation.evaluate import DEFAULT_OUT, evaluate, verdict_table
+    from aerohandling.evaluation.evaluate import DEFAULT_OUT, evaluate, verdict_table
 
     exports = tuple(e for e in args.export.split(",") if e) if args.export else ()
     summary = evaluate(
@@ -61,7 +60,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
-    from evaluation.identification import run_identify
+    from aerohandling.identification import run_identify
 
     ident = run_identify(args.data, args.model, args.out, max_steps=args.max_steps)
     print(ident.summary())
@@ -72,7 +71,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
 
 def _add_identify(sub: argparse._SubParsersAction) -> None:
-    from evaluation.identification.models import MODELS
+    from aerohandling.identification.models import MODELS
 
     ident = sub.add_parser(
         "identify",
@@ -124,7 +123,7 @@ def _group(text: str) -> tuple[int, dict[str, object]]:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from drivers.training import RewardShaping, TrainConfig, train
+    from aerohandling.drivers.training import RewardShaping, TrainConfig, train
 
     env_options = dict(args.env_option or [])
     for key, value in (
@@ -173,7 +172,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _add_train_parser(sub: argparse._SubParsersAction) -> None:
-    from drivers.training import DEFAULT_ENV_OPTIONS, RewardShaping, TrainConfig
+    from aerohandling.drivers.training import DEFAULT_ENV_OPTIONS, RewardShaping, TrainConfig
 
     d, s = TrainConfig(), RewardShaping()
     tr = sub.add_parser(
@@ -182,7 +181,7 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:
         description="Train a stable-baselines3 policy on N cars of the batched lane-keeping "
         "env, with a progress bar, TensorBoard logs (<out>/tb), checkpoints "
         "(<out>/checkpoints) and resume. The result, <out>/final.zip, drives through "
-        "drivers.learned.LearnedDriver. Setup and figures: docs/learned_driver.md.",
+        "aerohandling.drivers.learned.LearnedDriver. Setup and figures: docs/learned_driver.md.",
     )
     tr.add_argument("--algo", choices=("ppo", "sac"), default="ppo", help="(default ppo)")
     tr.add_argument(
@@ -298,13 +297,13 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_ratings_arguments(ev: argparse.ArgumentParser) -> None:
-    from evaluation.hil.cli import add_ratings_arguments
+    from aerohandling.evaluation.hil.cli import add_ratings_arguments
 
     add_ratings_arguments(ev)
 
 
 def _add_drive_parser(sub: argparse._SubParsersAction) -> None:
-    from evaluation.hil.cli import add_drive_parser
+    from aerohandling.evaluation.hil.cli import add_drive_parser
 
     add_drive_parser(sub)
 
@@ -378,7 +377,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
-    from evaluation.paper import run_paper
+    from aerohandling.paper import run_paper
 
     claims = run_paper(args.out, reduced=args.reduced, campaign_results=args.campaign_results,
                        backend=args.backend)  # fmt: skip

@@ -1,10 +1,11 @@
 """Forced-oscillation bundles (wind-tunnel shaker records) under the seed's QUM or FUM.
 
-The models stay predictive (seed Eqs. 5-15, :class:`aero_models.transient.TransientAeroModel`):
-the static runs give the mean coefficients and the static derivatives by least squares; the
-stiffness and damping of every entry follow from them (Eqs. 6-9; the heave damping of CZ is
-(dCZ/dtheta + CX) L/U); the dynamic runs fit only R*12, R*22 (pitch) and, in the FUM, c_m and
-c_j. Nothing else is free, so what the model lacks stays in the residual.
+The models stay predictive (seed Eqs. 5-15,
+:class:`aerohandling.aero_models.transient.TransientAeroModel`): the static runs give the mean
+coefficients and the static derivatives by least squares; the stiffness and damping of every entry
+follow from them (Eqs. 6-9; the heave damping of CZ is (dCZ/dtheta + CX) L/U); the dynamic runs fit
+only R*12, R*22 (pitch) and, in the FUM, c_m and c_j. Nothing else is free, so what the model lacks
+stays in the residual.
 
 Time-domain realisation. Each dynamic run is a sinusoid at ``f_hz``: the measured inputs are
 reduced to their harmonic series (constant + ``K_IN`` harmonics, least squares), so rates and
@@ -24,8 +25,8 @@ from functools import cached_property
 
 import numpy as np
 
-from aero_models.transient import TransientAeroModel, TransientAeroParams
-from aerohandling.bundle import Bundle, BundleError
+from aerohandling.aero_models.transient import TransientAeroModel, TransientAeroParams
+from aerohandling.measurements.bundle import Bundle, BundleError
 
 from .core import ALPHA, ChannelFit, ChannelProblem, Diagnosis, Finding, Param, Term
 from .effects import effects_for

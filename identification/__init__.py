@@ -3,7 +3,7 @@ residual to the effect the model lacks, add it, report the error before and afte
 
 Public API (docs/identification.md)::
 
-    from evaluation.identification import identify, run_identify, MODELS, EFFECTS
+    from aerohandling.identification import identify, run_identify, MODELS, EFFECTS
     ident = identify("data/examples/ahmed_forced_oscillation.csv.gz", "qum")
     print(ident.summary()); ident.report  # the identification.json document
     run_identify(path, "qum", "out/")     # also writes out/identification.json, report.html

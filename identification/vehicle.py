@@ -34,7 +34,7 @@ import numba
 import numpy as np
 from scipy import signal
 
-from aerohandling.bundle import Bundle, BundleError
+from aerohandling.measurements.bundle import Bundle, BundleError
 
 from .core import (
     ALPHA,

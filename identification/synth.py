@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 from scipy import signal
 
-from aero_models.ahmed import load_aero_params
-from aero_models.transient import TransientAeroModel
-from aerohandling.bundle import FORMAT, Bundle, Run
+from aerohandling.aero_models.ahmed import load_aero_params
+from aerohandling.aero_models.transient import TransientAeroModel
+from aerohandling.measurements.bundle import FORMAT, Bundle, Run
 
 #: effects the forced-oscillation generator can inject, with (small, large) sizes
 FO_EFFECTS: dict[str, tuple[float, float]] = {
@@ -274,7 +274,7 @@ def forced_oscillation(
 
 def write(syn: Synthetic, path: str | Path) -> Path:
     """Write a synthetic bundle to disk (``write_bundle``)."""
-    from aerohandling.bundle import write_bundle
+    from aerohandling.measurements.bundle import write_bundle
 
     b = syn.bundle
     runs = {rid: {"t": r.t, **r.signals} for rid, r in b.runs.items()}

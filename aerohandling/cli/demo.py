@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from envs.vehicle import PlantOptions, VehiclePlant, load_vehicle
-from envs.vehicle.analysis import closed_form, plant_figures, steady_cornering
-from envs.vehicle.plant import O_AY, O_DELTA, O_TSW, PHI, TSW, U_STEER, R
+from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle
+from aerohandling.vehicle.analysis import closed_form, plant_figures, steady_cornering
+from aerohandling.vehicle.plant import O_AY, O_DELTA, O_TSW, PHI, TSW, U_STEER, R
 
 
 @dataclass(frozen=True)

@@ -18,11 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from aero_models import fluctuation as fl
-from aero_models.ahmed import fig7, load_aero_params
-from aero_models.transient import PrescribedMotion, TransientAeroModel
-
-from .store import atomic_write_text
+from aerohandling.aero_models import fluctuation as fl
+from aerohandling.aero_models.ahmed import load_aero_params
+from aerohandling.aero_models.transient import PrescribedMotion, TransientAeroModel
+from aerohandling.data import data_path
+from aerohandling.envs.coupling import fig7
+from aerohandling.evaluation.store import atomic_write_text
 
 AHMED_U = 40.0  # m/s, seed §2.1
 PITCH_AMP = np.radians(0.878)  # seed Fig. 4
@@ -117,9 +118,7 @@ def fig4(out: Path) -> tuple[str, list[Claim]]:
 
 
 # -- Figs. 5 and 6 -----------------------------------------------------------------------------
-EXAMPLE = (
-    Path(__file__).resolve().parent.parent / "data" / "examples" / "ahmed_forced_oscillation.csv.gz"
-)
+EXAMPLE = data_path("examples", "ahmed_forced_oscillation.csv.gz")
 SPEEDS = (13.8, 40.0, 50.0)  # m/s, the seed's Fig. 5 legend
 
 
@@ -127,9 +126,9 @@ def fig5_6(out: Path) -> tuple[str, list[Claim]]:
     """CZ gain and phase against f* from the identification pipeline's per-frequency sine fits
     on generated forced-oscillation records (FUM truth, coloured noise, three speeds), with the
     QUM and FUM lines, and c_m identified from the shipped example record."""
-    from evaluation.identification.api import identify
-    from evaluation.identification.forced import ForcedOscillationData, frf
-    from evaluation.identification.synth import forced_oscillation
+    from aerohandling.identification.api import identify
+    from aerohandling.identification.forced import ForcedOscillationData, frf
+    from aerohandling.identification.synth import forced_oscillation
 
     data = ForcedOscillationData(forced_oscillation(None, speeds=SPEEDS, seed=1).bundle)
     pts: dict[str, list[tuple[float, float, float, float]]] = {"pitch": [], "heave": []}
@@ -488,7 +487,7 @@ objective verdicts of {len(track_c)} attributes agree with the drivers' subjecti
 
 
 def _track_campaign(reduced: bool):
-    from .campaign import load_campaign
+    from aerohandling.evaluation.campaign import load_campaign
 
     spec = load_campaign()
     if not reduced:
@@ -525,7 +524,7 @@ def run_paper(
     if campaign_results is not None:
         summary = json.loads((Path(campaign_results) / "summary.json").read_text())
     else:
-        from .evaluate import evaluate
+        from aerohandling.evaluation.evaluate import evaluate
 
         summary = evaluate(
             _track_campaign(reduced),
