@@ -783,3 +783,7 @@ class MPCDriver:
     @property
     def stats(self) -> dict[str, float]:
         return self.mpc.stats if self.mpc is not None else {}
+
+    def diagnostics(self) -> dict[str, float]:
+        """Solver figures of the MPC since it was built (:attr:`MPC.stats`), for the store."""
+        return {k: float(v) for k, v in self.stats.items() if np.isscalar(v)}

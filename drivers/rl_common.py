@@ -26,6 +26,7 @@ BASE_SCALE = {
 }
 OBS_NAMES_BASE = ("y", "psi", "r", "a_y", "theta_sw", "T_sw", "U")  # as aerohandling.envs.lane_keep
 
+
 def observation_names(preview_distances: Sequence[float]) -> list[str]:
     return [*OBS_NAMES_BASE, *(f"preview_{d:g}m" for d in preview_distances)]
 

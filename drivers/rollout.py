@@ -11,12 +11,11 @@ from typing import Any
 
 import numpy as np
 
+from aerohandling.envs.info import PrivilegedInfo, public
 from aerohandling.envs.lane_keep import LaneKeepEnv
 from aerohandling.vehicle import plant as pl
 
 from .base import Driver
-
-PUBLIC_INFO_KEYS = ("time", "dt", "speed", "action_mode", "action_scale", "distance")
 
 # record channels (SI): name -> what it is
 CHANNELS = {
@@ -58,7 +57,7 @@ class Rollout:
 
 
 def log_step(
-    rec: dict[str, np.ndarray], k: int, info: dict[str, Any], action: float, reward: float
+    rec: dict[str, np.ndarray], k: int, info: PrivilegedInfo, action: float, reward: float
 ) -> None:
     """Write row ``k`` of a record (arrays per :data:`CHANNELS`) from a privileged ``info``."""
     x, y, loads = info["state"], info["outputs"], info["aero_loads"]
@@ -79,10 +78,6 @@ def log_step(
     rec["reward"][k] = reward
 
 
-def _public(info: dict[str, Any]) -> dict[str, Any]:
-    return {k: info[k] for k in PUBLIC_INFO_KEYS if k in info}
-
-
 def rollout(
     driver: Driver,
     seed: int,
@@ -97,7 +92,7 @@ def rollout(
     elif not env.config.privileged_info:
         raise ValueError("rollout needs an env built with privileged_info=True")
     obs, info = env.reset(seed=int(seed))
-    driver.reset(info if driver.privileged else _public(info), seed=int(seed))
+    driver.reset(info if driver.privileged else public(info), seed=int(seed))
     n = int(round(duration / env.config.dt))
     rec = {k: np.empty(n + 1) for k in CHANNELS}
 
@@ -105,7 +100,7 @@ def rollout(
     terminated = False
     k = 0
     for k in range(1, n + 1):
-        a = np.asarray(driver.act(obs, info if driver.privileged else _public(info)))
+        a = np.asarray(driver.act(obs, info if driver.privileged else public(info)))
         obs, reward, terminated, _, info = env.step(a.astype(np.float32).reshape(1))
         log_step(rec, k, info, float(a.reshape(-1)[0]), reward)
         if terminated:
@@ -120,6 +115,6 @@ def rollout(
         {
             "configuration": env.config.configuration,
             "scenario": env.config.scenario,
-            "driver": getattr(driver, "name", type(driver).__name__),
+            "driver": driver.name,
         },
     )

@@ -35,9 +35,11 @@ w_a a^2`` (weights in ``LaneKeepConfig.reward``; tol = (lane_width - car_width)/
 |beta| > 0.3 rad, or a non-finite state). **Truncation**: ``max_episode_steps`` (registered:
 6000 = 60 s, by gymnasium's TimeLimit; the vector env truncates itself, default 6000).
 
-**Info**: ``time``, ``dt``, ``speed``, ``action_mode``, ``action_scale``, ``distance``; with
-``privileged_info=True`` also ``state`` (plant state, order ``aerohandling.vehicle.STATES``),
-``aero_loads`` ([F_y, M_z, M_x, F_z, M_y] at the CG), ``aero_coefficients``,
+**Info** (typed in :mod:`aerohandling.envs.info`): ``time``, ``dt``, ``speed``,
+``action_mode``, ``action_scale``, ``distance``; with ``privileged_info=True`` also ``state``
+(plant state, order ``aerohandling.vehicle.STATES``), ``outputs`` (plant outputs, order
+``aerohandling.vehicle.OUTPUTS``), ``aero_loads`` ([F_y, M_z, M_x, F_z, M_y] at the CG),
+``aero_coefficients``,
 ``preview_distances`` and ``preview_curvature``, and at reset ``vehicle_params``.
 """
 
@@ -57,6 +59,7 @@ from aerohandling.vehicle.road import RoadProfile
 
 from .aero_block import AeroLoads
 from .config import LaneKeepConfig, make_config
+from .info import PrivilegedInfo, PublicInfo
 from .scenarios import Lane, make_lane
 
 OBS_NAMES_BASE = ("y", "psi", "r", "a_y", "theta_sw", "T_sw", "U")
@@ -232,7 +235,10 @@ class LaneKeepCore:
         """Observations (N, n_obs) float32 at the current state."""
         return self._post(np.zeros(self.n))[0]
 
-    def info(self, car: int, privileged: bool, at_reset: bool = False) -> dict[str, Any]:
+    def info(
+        self, car: int, privileged: bool, at_reset: bool = False
+    ) -> PublicInfo | PrivilegedInfo:
+        """``info`` of car ``car`` as :mod:`aerohandling.envs.info` defines it."""
         out: dict[str, Any] = {
             "time": float(self.t[car]),
             "dt": self.dt,
@@ -250,7 +256,7 @@ class LaneKeepCore:
             out["preview_curvature"] = self.lane.curvature(self.s[car] + PREVIEW_CURVATURE_POINTS)
             if at_reset:
                 out["vehicle_params"] = self.params
-        return out
+        return out  # type: ignore[return-value]
 
 
 class LaneKeepEnv(gym.Env):

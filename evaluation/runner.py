@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from aerohandling.drivers.base import ReportsDiagnostics
 from aerohandling.drivers.registry import build_driver
 from aerohandling.drivers.rollout import rollout
 from aerohandling.evaluation.metrics import METRICS, compute_metrics
@@ -73,9 +74,8 @@ def _execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> Ru
     extra: dict[str, Any] = {"driver_type": d.type, "scenario_type": sc.scenario}
     if failed:
         extra["metric_errors"] = failed
-    stats = getattr(getattr(driver, "mpc", None), "stats", None)
-    if stats is not None:
-        extra["mpc"] = {k: float(v) for k, v in dict(stats).items() if np.isscalar(v)}
+    if isinstance(driver, ReportsDiagnostics):
+        extra["driver_diagnostics"] = dict(driver.diagnostics())
     result = RunResult(key, metrics, rec.terminated, rec.steps, time.perf_counter() - t0, extra)
     trace = {c: rec.signals[c].astype(np.float32) for c in TRACE_CHANNELS} if keep_trace else None
     return RunOutput(result, trace)
