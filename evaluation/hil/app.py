@@ -358,7 +358,7 @@ def run_session(
             ctx = {"trial": t.index, "label": t.label, "progress": progress, "app": app}
             app.ready(env, info, hud, controls, ctx)
             joystick = controls.o.input == "joystick"
-            tol = env.core.tol
+            tol = env.config.lateral_tolerance
 
             def draw(k: int, info: dict[str, Any], env=env, hud=hud, controls=controls,
                      joystick=joystick, tol=tol) -> None:  # fmt: skip

@@ -119,7 +119,7 @@ def drive_episode(
 
 
 def _run(env, n, controls, pacer, collect, draw, draw_every, on_departure, rec, latency, info):
-    tol = env.core.tol
+    tol = env.config.lateral_tolerance
     clock = pacer.clock
     departures, out_steps, outside = 0, 0, False
     ended = "completed"
