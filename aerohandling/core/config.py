@@ -13,7 +13,9 @@ Example entry::
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
@@ -155,3 +157,28 @@ def load_config(path: str | Path, model: type[M]) -> M:
 def config_path(*parts: str) -> Path:
     """Path of a shipped parameter file, e.g. ``config_path("vehicles", "hatchback.yaml")``."""
     return CONFIG_DIR.joinpath(*parts)
+
+
+YAML_SUFFIXES = (".yaml", ".yml")
+
+
+def is_yaml_path(value: object) -> bool:
+    """True for a path (str or os.PathLike) ending in .yaml or .yml: where a shipped name is
+    accepted, such a value means a user's parameter file instead."""
+    if isinstance(value, os.PathLike):
+        value = os.fspath(value)
+    return isinstance(value, str) and value.lower().endswith(YAML_SUFFIXES)
+
+
+def resolve_path(value: str | os.PathLike, base_dir: str | Path | None = None) -> Path:
+    """``value`` as an absolute path: a relative one is taken relative to ``base_dir``
+    (default: the working directory); ``~`` is expanded."""
+    p = Path(os.fspath(value)).expanduser()
+    if not p.is_absolute():
+        p = Path(base_dir or ".") / p
+    return p.resolve()
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 of the file's bytes, hex (what ``sha256sum`` prints)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
