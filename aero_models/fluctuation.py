@@ -45,7 +45,9 @@ from aerohandling.core.config import (
     Quantity,
     Section,
     config_path,
+    is_yaml_path,
     load_config,
+    resolve_path,
 )
 
 CHANNELS = ("CY", "CMZ", "CMX", "Cp_L1", "Cp_R1")
@@ -185,12 +187,44 @@ class _ScalesFile(Section):
     model: Scale
 
 
-def load_fluctuation_config(name_or_path: str | Path) -> FluctuationConfig:
-    """Load a shipped configuration by name (``CONFIG_NAMES``) or any YAML path."""
-    p = Path(name_or_path)
+def configuration_file(name_or_path: str | Path, base_dir: str | Path | None = None) -> Path:
+    """The parameter file of a configuration: a shipped name (``CONFIG_NAMES``) or a path to a
+    YAML file (``*.yaml``/``*.yml``; relative to ``base_dir``, default the working directory).
+
+    ConfigError naming the value and what is allowed for an unknown name or a missing file.
+    """
     if str(name_or_path) in CONFIG_NAMES:
-        p = config_path("aero", "fluctuations", f"{name_or_path}.yaml")
-    return load_config(p, FluctuationConfig)
+        return config_path("aero", "fluctuations", f"{name_or_path}.yaml")
+    p = resolve_path(name_or_path, base_dir)
+    if not is_yaml_path(name_or_path) and not p.is_file():
+        raise ConfigError(
+            f"unknown configuration {str(name_or_path)!r}: allowed {list(CONFIG_NAMES)} or a "
+            "path to a configuration file (*.yaml, *.yml; format of "
+            "configs/aero/fluctuations/baseline.yaml)"
+        )
+    if not p.is_file():
+        raise ConfigError(f"configuration file {str(name_or_path)!r} not found (looked at {p})")
+    return p
+
+
+def load_fluctuation_config(
+    name_or_path: str | Path, base_dir: str | Path | None = None
+) -> FluctuationConfig:
+    """Load a shipped configuration by name (``CONFIG_NAMES``) or a YAML path (see
+    :func:`configuration_file`); errors name the file, the field and what is allowed."""
+    p = configuration_file(name_or_path, base_dir)
+    st = p.stat()
+    # a campaign validates a file where it is named, in the env and in every run: parse once
+    # per file version (the model is frozen, so sharing it is safe)
+    key = (p, st.st_mtime_ns, st.st_size)
+    if key not in _LOADED:
+        if len(_LOADED) >= 32:
+            _LOADED.clear()
+        _LOADED[key] = load_config(p, FluctuationConfig)
+    return _LOADED[key]
+
+
+_LOADED: dict[tuple[Path, int, int], FluctuationConfig] = {}
 
 
 def load_scale(name: str = "full") -> Scale:

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import os
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from aerohandling.aero_models.fluctuation import configuration_file, load_fluctuation_config
+from aerohandling.core.config import is_yaml_path
 
 from .scenarios import SCENARIOS
 
@@ -37,6 +41,7 @@ class LaneKeepConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    # a shipped name or a YAML file (relative: to the working directory); see docs/extending.md
     vehicle: str = "hatchback_c_segment"
     configuration: str = "baseline"
     scenario: str = "straight"
@@ -65,11 +70,27 @@ class LaneKeepConfig(BaseModel):
     weave_frequency: float = Field(0.2, gt=0.0, le=2.0)  # Hz
     reward: RewardWeights = RewardWeights()
 
+    @field_validator("configuration", "vehicle", mode="before")
+    @classmethod
+    def _fspath(cls, v: object) -> object:
+        return os.fspath(v) if isinstance(v, os.PathLike) else v
+
     @field_validator("configuration")
     @classmethod
     def _known_configuration(cls, v: str) -> str:
         if v not in CONFIGURATIONS:
-            raise ValueError(f"unknown configuration {v!r}: allowed {list(CONFIGURATIONS)}")
+            # a configuration file: validated here like the shipped ones, so a bad file fails
+            # at gymnasium.make naming its field (ConfigError lists the allowed names)
+            load_fluctuation_config(configuration_file(v))
+        return v
+
+    @field_validator("vehicle")
+    @classmethod
+    def _vehicle_file(cls, v: str) -> str:
+        if is_yaml_path(v):  # shipped names load (and fail) where they did, in the plant
+            from aerohandling.vehicle import load_vehicle
+
+            load_vehicle(v)
         return v
 
     @field_validator("scenario")

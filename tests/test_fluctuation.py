@@ -39,8 +39,10 @@ def test_configs_load_and_round_trip(cfgs, tmp_path):
 
 
 def test_config_errors(tmp_path):
-    with pytest.raises(ConfigError, match="file not found"):
+    with pytest.raises(ConfigError, match="unknown configuration 'no_such_configuration'.*allowed"):
         fl.load_fluctuation_config("no_such_configuration")
+    with pytest.raises(ConfigError, match="'nowhere/my_vg.yaml' not found"):
+        fl.load_fluctuation_config("nowhere/my_vg.yaml")
     d = fl.load_fluctuation_config("baseline").model_dump(mode="json")
     del d["antisymmetric"]["components"][1]["zeta"]
     import yaml
