@@ -1,12 +1,27 @@
-"""Drivers by name, for campaigns and the CLI."""
+"""Drivers by name, for campaigns and the CLI.
+
+A driver type is a built-in name (:data:`BUILTIN_DRIVERS`), a ``module:Class`` (any
+importable class or factory, e.g. ``mypkg.drivers:MyDriver``), or a name registered by an
+installed distribution in the entry point group ``aerohandling.drivers`` (name -> class or
+factory). A class or factory is called with the campaign's driver ``options`` as keyword
+arguments (plus ``profile=`` and ``path=`` when the campaign sets them) and must return an
+object satisfying :class:`~aerohandling.drivers.base.Driver` (checked; the error names the
+type and what is missing). See docs/extending.md.
+"""
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import numpy as np
 
+from aerohandling.core.plugins import Plugin, PluginError, discover, resolve
+
 from .base import Driver
+
+BUILTIN_DRIVERS = ("mpc", "two_point", "crossover", "learned", "open_loop")
+ENTRY_POINT_GROUP = "aerohandling.drivers"
 
 
 class OpenLoopDriver:
@@ -31,8 +46,9 @@ def build_driver(
     name: str | None = None,
 ) -> Driver:
     """A fresh driver of type ``kind`` ('mpc', 'two_point', 'crossover', 'learned',
-    'open_loop'); ``profile`` names a human driver profile, ``path`` a learned policy file,
-    ``options`` the driver's own options."""
+    'open_loop', a ``module:Class`` or an ``aerohandling.drivers`` entry point name);
+    ``profile`` names a human driver profile, ``path`` a learned policy file, ``options`` the
+    driver's own options."""
     options = dict(options or {})
     if kind == "open_loop":
         drv: Any = OpenLoopDriver()
@@ -49,10 +65,87 @@ def build_driver(
 
         drv = LearnedDriver(path, **options) if path else LearnedDriver(**options)
     else:
-        raise ValueError(
-            f"unknown driver type {kind!r}: allowed ['mpc', 'two_point', 'crossover', "
-            "'learned', 'open_loop']"
-        )
+        drv = _build_custom(load_driver_type(kind), profile, path, options)
     if name:
         drv.name = name
+    return drv
+
+
+def driver_types() -> list[str]:
+    """The built-in driver types and the names registered in ``aerohandling.drivers``."""
+    extra = sorted(n for n in discover(ENTRY_POINT_GROUP) if n not in BUILTIN_DRIVERS)
+    return [*BUILTIN_DRIVERS, *extra]
+
+
+def load_driver_type(kind: str) -> Plugin:
+    """The class or factory of a custom driver type (``module:Class`` or an entry point name).
+
+    Loads it and checks what can be checked before building one: it is callable and, for a
+    class, defines ``reset`` and ``act``. PluginError (a ValueError) naming ``kind`` otherwise.
+    """
+    plugin = resolve(kind, ENTRY_POINT_GROUP, "driver type", BUILTIN_DRIVERS)
+    obj = plugin.obj
+    if not callable(obj):
+        raise PluginError(
+            f"driver type {kind!r}: {plugin.target} is a {type(obj).__name__}, not a driver "
+            "class or a factory returning a driver"
+        )
+    if inspect.isclass(obj):
+        missing = [m for m in ("reset", "act") if not callable(getattr(obj, m, None))]
+        if missing:
+            raise PluginError(
+                f"driver type {kind!r}: class {plugin.target} does not satisfy the Driver "
+                f"protocol (aerohandling.drivers.base.Driver): no method(s) {missing}; a "
+                "driver has name: str, privileged: bool, reset(info, seed) and "
+                "act(observation, info)"
+            )
+    return plugin
+
+
+def driver_source(kind: str) -> dict[str, str]:
+    """Where a driver type comes from, for a stored run: {} for built-ins, else ``target``
+    (``module:attr``) and, for an entry point, ``distribution`` (name and version)."""
+    return {} if kind in BUILTIN_DRIVERS else load_driver_type(kind).source()
+
+
+def check_driver(obj: object, kind: str) -> None:
+    """PluginError naming ``kind`` and every missing or wrong member unless ``obj`` satisfies
+    :class:`~aerohandling.drivers.base.Driver` (name: str, privileged: bool, reset and act)."""
+    problems = []
+    if not isinstance(getattr(obj, "name", None), str):
+        problems.append(f"'name' must be a str, got {getattr(obj, 'name', 'nothing')!r}")
+    if not isinstance(getattr(obj, "privileged", None), bool):
+        problems.append(
+            f"'privileged' must be a bool, got {getattr(obj, 'privileged', 'nothing')!r}"
+        )
+    for m, sig in (("reset", "reset(info, seed=None)"), ("act", "act(observation, info)")):
+        if not callable(getattr(obj, m, None)):
+            problems.append(f"no method {sig}")
+    if problems:
+        raise PluginError(
+            f"driver type {kind!r} built a {type(obj).__module__}.{type(obj).__qualname__} "
+            "that does not satisfy the Driver protocol (aerohandling.drivers.base.Driver): "
+            + "; ".join(problems)
+        )
+
+
+def _build_custom(
+    plugin: Plugin, profile: str | None, path: str | None, options: dict[str, Any]
+) -> Any:
+    kwargs = dict(options)
+    if profile is not None:
+        kwargs["profile"] = profile
+    if path is not None:
+        kwargs["path"] = path
+    try:
+        inspect.signature(plugin.obj).bind(**kwargs)
+    except TypeError as err:  # options that do not fit: name them before calling user code
+        raise PluginError(
+            f"driver type {plugin.name!r}: {plugin.target} does not take the options "
+            f"{sorted(kwargs)}: {err}"
+        ) from None
+    except ValueError:  # no signature (some builtins): just call it
+        pass
+    drv = plugin.obj(**kwargs)
+    check_driver(drv, plugin.name)
     return drv
