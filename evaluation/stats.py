@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import bootstrap
 
-from aerohandling.evaluation.metrics import METRICS
+from aerohandling.evaluation.metrics import get_metric
 
 from .campaign import ATTRIBUTES, CampaignSpec
 
@@ -113,7 +113,7 @@ def paired_relative_change(
 def decide(metric: str, lo: float, hi: float) -> str:
     if not (np.isfinite(lo) and np.isfinite(hi)) or lo <= 0.0 <= hi:
         return "unchanged"
-    lower_better = METRICS[metric].lower_is_better
+    lower_better = get_metric(metric).lower_is_better
     decreased = hi < 0.0
     return "improved" if decreased == bool(lower_better) else "worse"
 
@@ -148,7 +148,7 @@ def summarise(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
                 drv,
                 sc,
                 metric,
-                METRICS[metric].unit,
+                get_metric(metric).unit,
                 m,
                 (lo, hi),
                 int(np.isfinite(vals).sum()),

@@ -40,7 +40,10 @@ from .registry import (
     clear_cache,
     compute_metrics,
     get_metric,
+    metric,
     metric_names,
+    metric_source,
+    registered_metric_names,
     standard_record,
 )
 from .response import (
@@ -76,4 +79,5 @@ __all__ = [
     "steering_reversal_rate", "steering_reversals", "steering_torque_band_rms",
     "steering_torque_rms", "steering_work", "weave_loop", "yaw_acceleration_rms", "yaw_coherence",
     "yaw_delay", "yaw_frequency_response", "yaw_gain", "yaw_phase", "yaw_rate_rms",
+    "metric", "metric_source", "registered_metric_names",
 ]  # fmt: skip

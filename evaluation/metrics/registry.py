@@ -6,6 +6,11 @@ SI units, ISO 8855 signs: ``t`` (s, optional), ``y`` lateral offset in the lane 
 ``r`` yaw rate (rad/s), ``a_y`` lateral acceleration (m/s^2), ``delta_sw`` steering-wheel
 angle (rad), ``T_sw`` steering-wheel torque (N m), and optionally others (``M_z_aero`` aero
 yaw moment, N m, ...), which the metrics here do not read.
+
+Extensions (docs/extending.md): besides the built-in :data:`METRICS`, :func:`get_metric`
+accepts a name registered in the entry point group ``aerohandling.metrics`` and a
+``module:attribute``; either must be a :class:`MetricSpec` or a function decorated with
+:func:`metric`. Built-in names win over an entry point of the same name.
 """
 
 from __future__ import annotations
@@ -14,9 +19,18 @@ import hashlib
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
+
+from aerohandling.core.plugins import (
+    Plugin,
+    PluginError,
+    discover,
+    is_object_ref,
+    load_entry_point,
+    load_object,
+)
 
 from ._common import DEG, as_signal, check_fs
 from .effort import band_rms, steering_angle_rms, steering_rate_rms, steering_torque_rms
@@ -283,15 +297,94 @@ METRICS: dict[str, MetricSpec] = {s.name: s for s in _SPECS}
 """Every registered metric, by name."""
 
 
+ENTRY_POINT_GROUP = "aerohandling.metrics"
+
+
+def metric(
+    *,
+    unit: str,
+    attribute: str,
+    lower_is_better: bool | None,
+    requires: Iterable[str],
+    scenario: str = "any",
+    method: str = "",
+    reference: str = "",
+    name: str | None = None,
+) -> Callable[[Callable], Callable]:
+    """Decorator making ``fn(record, fs) -> float`` a metric that campaigns can name.
+
+    The arguments are those of :class:`MetricSpec` (``unit`` of the value, ``attribute`` one
+    of :data:`ATTRIBUTES`, ``lower_is_better`` True/False/None, ``requires`` the record keys
+    read, ``scenario`` 'any' or 'weave'); ``method`` defaults to the docstring's first line.
+    The function is returned unchanged, with the spec as ``fn.metric_spec``; register it by
+    an entry point in ``aerohandling.metrics`` or name it as ``module:function``.
+    """
+
+    def wrap(fn: Callable) -> Callable:
+        doc = (fn.__doc__ or "").strip().splitlines()
+        fn.metric_spec = MetricSpec(  # type: ignore[attr-defined]
+            name or fn.__name__, unit, attribute, lower_is_better, fn, tuple(requires),
+            method or (doc[0] if doc else fn.__name__), reference, scenario,
+        )  # fmt: skip
+        return fn
+
+    return wrap
+
+
+_PLUGINS: dict[tuple[str, tuple[str, ...]], tuple[MetricSpec, Plugin]] = {}
+
+
+def _plugin_metric(name: str) -> tuple[MetricSpec, Plugin]:
+    import sys
+
+    key = (name, tuple(sys.path))
+    if key not in _PLUGINS:
+        if is_object_ref(name):
+            plugin = load_object(name, "metric")
+        else:
+            found = load_entry_point(ENTRY_POINT_GROUP, name, "metric")
+            if found is None:
+                registered = sorted(n for n in discover(ENTRY_POINT_GROUP) if n not in METRICS)
+                raise UnknownMetricError(
+                    f"unknown metric {name!r}; allowed: {', '.join(sorted(METRICS))}"
+                    + (f"; registered: {', '.join(registered)}" if registered else "")
+                    + f" (entry point group {ENTRY_POINT_GROUP!r}); or 'module:function'"
+                )
+            plugin = found
+        obj = plugin.obj
+        spec = obj if isinstance(obj, MetricSpec) else getattr(obj, "metric_spec", None)
+        if not isinstance(spec, MetricSpec):
+            raise PluginError(
+                f"metric {name!r}: {plugin.target} is neither a MetricSpec nor a function "
+                "decorated with @aerohandling.evaluation.metrics.metric(unit=..., attribute=..., "
+                "lower_is_better=..., requires=...)"
+            )
+        # the name the campaign gave (entry point name or module:attr) is the stored name
+        _PLUGINS[key] = (replace(spec, name=name) if spec.name != name else spec, plugin)
+    return _PLUGINS[key]
+
+
 def get_metric(name: str) -> MetricSpec:
-    """The :class:`MetricSpec` called ``name``; :class:`UnknownMetricError` (a KeyError and a
-    ValueError) listing the allowed names otherwise."""
-    try:
+    """The :class:`MetricSpec` called ``name``: a built-in, an ``aerohandling.metrics`` entry
+    point or a ``module:attribute``; :class:`UnknownMetricError` (a KeyError and a
+    ValueError) listing the allowed names otherwise, PluginError (a ValueError) for a plugin
+    that fails to load or is not a metric."""
+    if isinstance(name, str) and name in METRICS:
         return METRICS[name]
-    except (KeyError, TypeError):
-        raise UnknownMetricError(
-            f"unknown metric {name!r}; allowed: {', '.join(sorted(METRICS))}"
-        ) from None
+    if not isinstance(name, str) or not name:
+        raise UnknownMetricError(f"unknown metric {name!r}; allowed: {', '.join(sorted(METRICS))}")
+    return _plugin_metric(name)[0]
+
+
+def registered_metric_names() -> list[str]:
+    """Built-in names, then the names in the entry point group ``aerohandling.metrics``."""
+    return list(METRICS) + sorted(n for n in discover(ENTRY_POINT_GROUP) if n not in METRICS)
+
+
+def metric_source(name: str) -> dict[str, str]:
+    """Where a metric comes from, for a stored run: {} for built-ins, else ``target``
+    (``module:attr``) and, for an entry point, ``distribution`` (name and version)."""
+    return {} if name in METRICS else _plugin_metric(name)[1].source()
 
 
 def metric_names(attribute: str | None = None, scenario: str | None = None) -> list[str]:
