@@ -20,27 +20,58 @@ Campaign file (YAML)::
       weave: {scenario: weave, duration: 30, drivers: [open_loop]}
     verdicts:                              # declared before the run: attribute -> metric
       straight_line_stability: {metric: yaw_rate_rms, scenario: straight}
+
+Extensions (docs/extending.md): a configuration (and ``env: {vehicle: ...}``) may be a YAML
+file instead of a shipped name, relative paths taken from the campaign file's folder
+(``base_dir``); a driver ``type`` may be ``module:Class`` or an ``aerohandling.drivers``
+entry point; a metric (``metrics:``, ``verdicts:``) may be ``module:function`` or an
+``aerohandling.metrics`` entry point. A stored run keeps the configuration as written; its
+``extra`` JSON records each file's absolute path, ``name`` and SHA-256 and where a custom
+driver or metric came from, and a resume refuses runs made from a file that has changed.
 """
 
 from __future__ import annotations
 
 import itertools
+import json
 import subprocess
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from aerohandling import __version__
-from aerohandling.core.config import ConfigError, config_path, read_yaml, validate_mapping
-from aerohandling.envs.config import CONFIGURATIONS, LaneKeepConfig
+from aerohandling.aero_models.fluctuation import configuration_file, load_fluctuation_config
+from aerohandling.core.config import (
+    ConfigError,
+    config_path,
+    file_sha256,
+    is_yaml_path,
+    read_yaml,
+    resolve_path,
+    validate_mapping,
+)
+from aerohandling.drivers.registry import BUILTIN_DRIVERS, driver_source, load_driver_type
+from aerohandling.envs.config import CONFIGURATIONS, LaneKeepConfig, make_config
 from aerohandling.envs.scenarios import SCENARIOS
-from aerohandling.evaluation.metrics import METRICS
+from aerohandling.evaluation.metrics import (
+    UnknownMetricError,
+    get_metric,
+    registered_metric_names,
+)
+from aerohandling.vehicle import load_vehicle
 
-from .store import RunKey
+from .store import KEY_FIELDS, ResultStore, RunKey
 
 ATTRIBUTES = ("straight_line_stability", "steering_effort", "yaw_response", "linearity")
-DRIVER_TYPES = ("mpc", "two_point", "crossover", "learned", "open_loop")
+DRIVER_TYPES = BUILTIN_DRIVERS
 _FIXED_ENV = {"privileged_info", "configuration", "scenario"}
 
 
@@ -56,7 +87,7 @@ class DriverSpec(BaseModel):
     @classmethod
     def _known(cls, v: str) -> str:
         if v not in DRIVER_TYPES:
-            raise ValueError(f"unknown driver type {v!r}: allowed {list(DRIVER_TYPES)}")
+            load_driver_type(v)  # module:Class or an entry point; the error lists the allowed
         return v
 
 
@@ -85,9 +116,11 @@ class VerdictSpec(BaseModel):
     @field_validator("metric")
     @classmethod
     def _known(cls, v: str) -> str:
-        if v not in METRICS:
-            raise ValueError(f"unknown metric {v!r}: allowed {sorted(METRICS)}")
-        if METRICS[v].lower_is_better is None:
+        try:
+            spec = get_metric(v)
+        except UnknownMetricError as err:
+            raise ValueError(str(err)) from None
+        if spec.lower_is_better is None:
             raise ValueError(f"metric {v!r} has no better direction; it cannot decide a verdict")
         return v
 
@@ -99,6 +132,9 @@ class CampaignSpec(BaseModel):
 
     name: str
     description: str = ""
+    # folder that relative configuration and vehicle paths are taken from; load_campaign sets
+    # the campaign file's folder; None: the working directory
+    base_dir: str | None = None
     reference: str = "baseline"
     configurations: list[str]
     drivers: dict[str, DriverSpec]
@@ -112,16 +148,24 @@ class CampaignSpec(BaseModel):
 
     @field_validator("configurations")
     @classmethod
-    def _configs(cls, v: list[str]) -> list[str]:
-        return check_names(v, CONFIGURATIONS, "configuration")
+    def _configs(cls, v: list[str], info: ValidationInfo) -> list[str]:
+        return check_configurations(v, info.data.get("base_dir"))
 
     @field_validator("metrics")
     @classmethod
     def _metrics(cls, v: list[str] | None) -> list[str] | None:
         if v is not None:
-            bad = [m for m in v if m not in METRICS]
+            bad = []
+            for m in v:
+                try:
+                    get_metric(m)  # a module:function that fails to load raises its own error
+                except UnknownMetricError:
+                    bad.append(m)
             if bad:
-                raise ValueError(f"unknown metric(s) {bad}: allowed {sorted(METRICS)}")
+                raise ValueError(
+                    f"unknown metric(s) {bad}: allowed {registered_metric_names()} (built-in "
+                    "and entry point group 'aerohandling.metrics') or 'module:function'"
+                )
         return v
 
     @field_validator("verdicts")
@@ -148,6 +192,10 @@ class CampaignSpec(BaseModel):
                     )
             check_env_options({**self.env, **sc.env}, _FIXED_ENV, "campaign",
                               f"scenarios.{label}.env")  # fmt: skip
+            try:  # the values too (a vehicle file is read and validated here)
+                make_config(**self._env(label, self.reference))
+            except ValueError as err:
+                raise ValueError(f"scenarios.{label}: {err}") from None
         for attr, vs in self.verdicts.items():
             if vs.scenario not in self.scenarios:
                 raise ValueError(
@@ -156,6 +204,9 @@ class CampaignSpec(BaseModel):
                 )
         if isinstance(self.seeds, int) and self.seeds < 1:
             raise ValueError("seeds must be >= 1")
+        if self.metrics is None:  # every registered metric runs: a broken plugin fails here
+            for m in registered_metric_names():
+                get_metric(m)
         return self
 
     @property
@@ -172,14 +223,121 @@ class CampaignSpec(BaseModel):
         return out
 
     def env_options(self, key: RunKey) -> dict[str, Any]:
-        sc = self.scenarios[key.scenario]
+        return self._env(key.scenario, key.configuration)
+
+    def _env(self, scenario_label: str, configuration: str) -> dict[str, Any]:
+        sc = self.scenarios[scenario_label]
+        env = {**self.env, **sc.env}
+        if is_yaml_path(env.get("vehicle")):
+            env["vehicle"] = str(resolve_path(env["vehicle"], self.base_dir))
+        path = self.configuration_file(configuration)
         return {
-            **self.env,
-            **sc.env,
-            "configuration": key.configuration,
+            **env,
+            "configuration": configuration if path is None else str(path),
             "scenario": sc.scenario,
             "privileged_info": True,
         }
+
+    def configuration_file(self, configuration: str) -> Path | None:
+        """The absolute path of a configuration given as a file; None for a shipped name."""
+        if configuration in CONFIGURATIONS:
+            return None
+        return configuration_file(configuration, self.base_dir)
+
+    def run_sources(self, key: RunKey) -> dict[str, Any]:
+        """What a stored run records about the files and plugins it used (its ``extra``):
+        ``configuration_file`` / ``vehicle_file`` (absolute ``path``, the file's ``name``
+        field, ``sha256`` of its bytes) when given as files, ``driver_source`` (``target``
+        module:attr and, for an entry point, ``distribution``) for a custom driver type."""
+        out = self.file_sources(key.scenario, key.configuration)
+        src = driver_source(self.drivers[key.driver].type)
+        if src:
+            out["driver_source"] = src
+        return out
+
+    def file_sources(self, scenario_label: str, configuration: str) -> dict[str, Any]:
+        """The ``configuration_file`` / ``vehicle_file`` records of :meth:`run_sources`."""
+        vehicle = {**self.env, **self.scenarios[scenario_label].env}.get("vehicle")
+        return file_sources(configuration, vehicle, self.base_dir)
+
+
+def file_sources(
+    configuration: str, vehicle: object = None, base_dir: str | Path | None = None
+) -> dict[str, Any]:
+    """For a configuration and a vehicle given as files (relative to ``base_dir``):
+    ``configuration_file`` / ``vehicle_file`` = {absolute ``path``, the file's ``name`` field,
+    ``sha256`` of its bytes}; {} for shipped names."""
+    out: dict[str, Any] = {}
+    if configuration not in CONFIGURATIONS:
+        path = configuration_file(configuration, base_dir)
+        out["configuration_file"] = _file_source(path, load_fluctuation_config(path).name)
+    if is_yaml_path(vehicle):
+        path = resolve_path(vehicle, base_dir)  # type: ignore[arg-type]
+        out["vehicle_file"] = _file_source(path, load_vehicle(path).name)
+    return out
+
+
+def _file_source(path: Path, name: str) -> dict[str, str]:
+    return {"path": str(path), "name": name, "sha256": file_sha256(path)}
+
+
+def check_configurations(values: list[str], base_dir: str | None = None) -> list[str]:
+    """``values`` if each is a shipped configuration or a valid configuration file (relative
+    to ``base_dir``), none repeats and no two name the same file; else ValueError naming the
+    value (a bad file: its field and what is allowed)."""
+    bad = [v for v in values if v not in CONFIGURATIONS and not is_yaml_path(v)]
+    if bad:
+        raise ValueError(
+            f"unknown configuration(s) {bad}: allowed {list(CONFIGURATIONS)} or a configuration "
+            "file (*.yaml, *.yml; relative to the campaign or session file's folder)"
+        )
+    if len(set(values)) != len(values):
+        raise ValueError("configurations must be distinct")
+    files: dict[Path, str] = {}
+    for v in values:
+        if v in CONFIGURATIONS:
+            continue
+        path = configuration_file(v, base_dir)
+        load_fluctuation_config(path)  # ConfigError (a ValueError) names the file and field
+        if path in files:
+            raise ValueError(f"configurations {files[path]!r} and {v!r} are the same file {path}")
+        files[path] = v
+    return values
+
+
+def check_stored_files(spec: CampaignSpec, store: ResultStore, code_version: str) -> None:
+    """ValueError unless every finished run that a resume would skip was made from files with
+    the content they have now (SHA-256 of each configuration or vehicle file): a changed
+    file must not silently mix old and new results."""
+    if not any(spec.configuration_file(c) for c in spec.configurations) and not any(
+        is_yaml_path({**spec.env, **sc.env}.get("vehicle")) for sc in spec.scenarios.values()
+    ):
+        return
+    keys = {k.as_tuple(): k for k in spec.runs(code_version)}
+    now: dict[tuple[str, str], dict[str, Any]] = {}
+    changed: dict[str, str] = {}
+    for row in store.runs(spec.name):
+        key = keys.get(tuple(row[f] for f in KEY_FIELDS))
+        if key is None or row["status"] != "done":
+            continue
+        at = (key.scenario, key.configuration)
+        if at not in now:
+            now[at] = spec.file_sources(*at)
+        cur = now[at]
+        extra = json.loads(row["extra"] or "{}")
+        for field in ("configuration_file", "vehicle_file"):
+            if field in cur and extra.get(field, {}).get("sha256") != cur[field]["sha256"]:
+                old = (extra.get(field) or {}).get("sha256") or "none recorded"
+                changed[cur[field]["path"]] = (
+                    f"{field} {cur[field]['path']} (sha256 {old[:12]} in the store, "
+                    f"{cur[field]['sha256'][:12]} now)"
+                )
+    if changed:
+        raise ValueError(
+            f"{store.path}: campaign {spec.name!r} holds finished runs made from files that "
+            f"have changed since: {'; '.join(changed.values())}. A resume would mix old and "
+            "new results: restore the file(s), or write to another output folder (--out)"
+        )
 
 
 def check_names(values: list[str], allowed: tuple[str, ...], what: str) -> list[str]:
@@ -209,9 +367,14 @@ def check_env_options(
 
 
 def load_campaign(path: str | Path | None = None) -> CampaignSpec:
-    """Load a campaign file (default: the shipped ``configs/campaigns/default.yaml``)."""
+    """Load a campaign file (default: the shipped ``configs/campaigns/default.yaml``);
+    relative paths in it are taken from its folder (``base_dir``)."""
     p = Path(path) if path is not None else config_path("campaigns", "default.yaml")
-    return validate_mapping(read_yaml(p), CampaignSpec, str(p))
+    data = read_yaml(p)
+    if isinstance(data, dict):
+        base = data.get("base_dir")
+        data = {**data, "base_dir": str(resolve_path(base or ".", p.resolve().parent))}
+    return validate_mapping(data, CampaignSpec, str(p))
 
 
 def code_version() -> str:
@@ -244,6 +407,9 @@ __all__ = [
     "DriverSpec",
     "ScenarioSpec",
     "VerdictSpec",
+    "check_configurations",
+    "check_stored_files",
     "code_version",
+    "file_sources",
     "load_campaign",
 ]

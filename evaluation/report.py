@@ -7,6 +7,7 @@ import html
 import io
 from pathlib import Path
 from typing import Any
+from urllib.parse import unquote
 
 import numpy as np
 from scipy.signal import welch
@@ -55,7 +56,7 @@ def _traces(out_dir: Path) -> dict[tuple[str, str, str], dict[str, np.ndarray]]:
     for p in sorted((out_dir / "traces").glob("*.npz")):
         scenario, cfg, drv = p.stem.split("__")
         with np.load(p) as z:
-            out[(scenario, cfg, drv)] = {k: z[k] for k in z.files}
+            out[(scenario, unquote(cfg), drv)] = {k: z[k] for k in z.files}
     return out
 
 

@@ -16,15 +16,21 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from aerohandling.drivers.registry import build_driver
 from aerohandling.drivers.rollout import rollout
-from aerohandling.evaluation.metrics import METRICS, compute_metrics
+from aerohandling.evaluation.metrics import (
+    compute_metrics,
+    get_metric,
+    metric_source,
+    registered_metric_names,
+)
 
-from .campaign import CampaignSpec
+from .campaign import CampaignSpec, check_stored_files
 from .store import ResultStore, RunKey, RunResult
 
 BACKENDS = ("inline", "pool", "ray")
@@ -38,11 +44,13 @@ class RunOutput:
 
 
 def metric_names_for(spec: CampaignSpec, scenario_label: str) -> list[str]:
+    """The metrics a run of ``scenario_label`` computes: the campaign's ``metrics`` (default:
+    every registered one, entry points included) of the scenario's kind, plus the metrics its
+    verdicts name."""
     kind = "weave" if spec.scenarios[scenario_label].scenario == "weave" else "any"
-    names = [n for n, m in METRICS.items() if m.scenario == kind]
-    if spec.metrics is not None:
-        names = [n for n in names if n in spec.metrics]
-    return names
+    listed = registered_metric_names() if spec.metrics is None else list(spec.metrics)
+    listed += [v.metric for v in spec.verdicts.values() if v.scenario == scenario_label]
+    return [n for n in dict.fromkeys(listed) if get_metric(n).scenario == kind]
 
 
 def execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> RunOutput:
@@ -69,8 +77,12 @@ def _execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> Ru
             value = compute_metrics(rec.signals, rec.fs, [name])[name]
         except ValueError as err:  # e.g. a record too short for the method: NaN, not a crash
             value, failed[name] = float("nan"), str(err)
-        metrics[name] = (value, METRICS[name].unit)
+        metrics[name] = (value, get_metric(name).unit)
     extra: dict[str, Any] = {"driver_type": d.type, "scenario_type": sc.scenario}
+    extra.update(spec.run_sources(key))  # files and plugins: path, name, sha256 / target
+    sources = {n: src for n in metrics if (src := metric_source(n))}
+    if sources:
+        extra["metric_sources"] = sources
     if failed:
         extra["metric_errors"] = failed
     stats = getattr(getattr(driver, "mpc", None), "stats", None)
@@ -82,7 +94,9 @@ def _execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> Ru
 
 
 def _trace_path(out_dir: Path, key: RunKey) -> Path:
-    return out_dir / "traces" / f"{key.scenario}__{key.configuration}__{key.driver}.npz"
+    # a configuration given as a path holds '/': percent-encode it (plain names are unchanged)
+    cfg = quote(key.configuration, safe="")
+    return out_dir / "traces" / f"{key.scenario}__{cfg}__{key.driver}.npz"
 
 
 def _save_trace(out_dir: Path, key: RunKey, trace: dict[str, np.ndarray]) -> None:
@@ -108,6 +122,7 @@ def run_campaign(
         raise ValueError(f"unknown backend {backend!r}: allowed {list(BACKENDS)}")
     keys = spec.runs(code_version)
     done = store.done_keys(spec.name)
+    check_stored_files(spec, store, code_version)  # a changed configuration file: refuse
     todo = [k for k in keys if k.as_tuple() not in done]
     first_seed = spec.seed_list[0]
     jobs = [(k, k.seed == first_seed) for k in todo]  # keep traces of the first seed only

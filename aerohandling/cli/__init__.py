@@ -207,7 +207,10 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:
         + ")"
     )
     env.add_argument(
-        "--configuration", default=None, help="aero configuration, e.g. baseline, combi_lamp_vg"
+        "--configuration",
+        default=None,
+        help="aero configuration, e.g. baseline, combi_lamp_vg, or a configuration file "
+        "my_vg.yaml (docs/extending.md)",
     )
     env.add_argument("--tyre-model", choices=("magic_formula", "linear"), default=None)
     env.add_argument(

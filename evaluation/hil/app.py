@@ -403,6 +403,7 @@ def run_session(
                 "timing": ep.timing.as_dict(),
                 "latency": ep.latency,
                 "candidates": {a: spec.candidate_metrics(a) for a in spec.attributes},
+                **spec.file_sources(t.configuration),  # files: path, name, sha256
             }
             if failed:
                 extra["metric_errors"] = failed

@@ -55,7 +55,13 @@ def add_drive_parser(sub: argparse._SubParsersAction) -> None:
         "(default random)",
     )
     free = dr.add_argument_group("free drive (no --session; the configuration is shown)")
-    free.add_argument("--configuration", choices=list(CONFIGURATIONS), default="baseline")
+    free.add_argument(
+        "--configuration",
+        default="baseline",
+        metavar="NAME|FILE.yaml",
+        help=f"aero configuration: one of {', '.join(CONFIGURATIONS)}, or a configuration file "
+        "(docs/extending.md); default baseline",
+    )
     free.add_argument(
         "--scenario", choices=[s for s in SCENARIOS if s != "weave"], default="straight"
     )

@@ -14,6 +14,10 @@ Session file (YAML, ``configs/sessions/*.yaml``)::
     labels: per_run                   # per_run: a fresh 3-digit code per run;
                                       # per_configuration: a random letter per configuration
 
+A configuration (and ``env: {vehicle: ...}``) may be a YAML file instead of a shipped name,
+relative to the session file's folder (docs/extending.md); the store keeps it as written and
+the run's ``extra`` records the file's absolute path, ``name`` and SHA-256.
+
 **Order.** Block b drives every configuration once, in the order of a row of a Williams
 Latin square (balanced for position and first-order carry-over; for an odd number of
 configurations the square and its mirror). The rows are taken in a random order drawn from
@@ -38,12 +42,24 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
-from aerohandling.core.config import config_path, read_yaml, validate_mapping
+from aerohandling.core.config import (
+    config_path,
+    is_yaml_path,
+    read_yaml,
+    resolve_path,
+    validate_mapping,
+)
 from aerohandling.envs.config import CONFIGURATIONS, make_config
 from aerohandling.envs.scenarios import SCENARIOS
-from aerohandling.evaluation.campaign import ATTRIBUTES, check_env_options, check_names
+from aerohandling.evaluation.campaign import (
+    ATTRIBUTES,
+    check_configurations,
+    check_env_options,
+    check_names,
+    file_sources,
+)
 from aerohandling.evaluation.metrics import METRICS
 
 _FIXED_ENV = {"privileged_info", "configuration", "scenario", "max_episode_steps"}
@@ -58,6 +74,9 @@ class SessionSpec(BaseModel):
     name: str = Field(min_length=1, max_length=100)
     description: str = ""
     seed: int = Field(0, ge=0)
+    # folder that relative configuration and vehicle paths are taken from; load_session sets
+    # the session file's folder; None: the working directory
+    base_dir: str | None = None
     reference: str = "baseline"
     configurations: list[str]
     repetitions: int = Field(2, ge=1, le=100)
@@ -77,10 +96,10 @@ class SessionSpec(BaseModel):
 
     @field_validator("configurations")
     @classmethod
-    def _configs(cls, v: list[str]) -> list[str]:
+    def _configs(cls, v: list[str], info: ValidationInfo) -> list[str]:
         if not v:
             raise ValueError("at least one configuration")
-        return check_names(v, CONFIGURATIONS, "configuration")
+        return check_configurations(v, info.data.get("base_dir"))
 
     @field_validator("scenario")
     @classmethod
@@ -131,12 +150,22 @@ class SessionSpec(BaseModel):
         return self.repetitions * len(self.configurations)
 
     def env_options(self, configuration: str) -> dict[str, Any]:
+        env = dict(self.env)
+        if is_yaml_path(env.get("vehicle")):
+            env["vehicle"] = str(resolve_path(env["vehicle"], self.base_dir))
+        if configuration not in CONFIGURATIONS:
+            configuration = str(resolve_path(configuration, self.base_dir))
         return {
-            **self.env,
+            **env,
             "configuration": configuration,
             "scenario": self.scenario,
             "privileged_info": True,
         }
+
+    def file_sources(self, configuration: str) -> dict[str, Any]:
+        """``configuration_file`` / ``vehicle_file`` records (path, name, sha256) for a run's
+        ``extra`` where they are given as files; {} for shipped names."""
+        return file_sources(configuration, self.env.get("vehicle"), self.base_dir)
 
     def candidate_metrics(self, attribute: str) -> list[str]:
         if self.candidates and attribute in self.candidates:
@@ -239,4 +268,8 @@ def load_session(path: str | Path) -> SessionSpec:
     p = Path(path)
     if not p.exists() and p.suffix == "" and not p.parent.parts:
         p = config_path("sessions", f"{p.name}.yaml")
-    return validate_mapping(read_yaml(p), SessionSpec, str(p))
+    data = read_yaml(p)
+    if isinstance(data, dict):  # relative paths in it: from its folder
+        base = data.get("base_dir")
+        data = {**data, "base_dir": str(resolve_path(base or ".", p.resolve().parent))}
+    return validate_mapping(data, SessionSpec, str(p))
