@@ -112,12 +112,11 @@ def check_driver(obj: object, kind: str) -> None:
     """PluginError naming ``kind`` and every missing or wrong member unless ``obj`` satisfies
     :class:`~aerohandling.drivers.base.Driver` (name: str, privileged: bool, reset and act)."""
     problems = []
-    if not isinstance(getattr(obj, "name", None), str):
-        problems.append(f"'name' must be a str, got {getattr(obj, 'name', 'nothing')!r}")
-    if not isinstance(getattr(obj, "privileged", None), bool):
-        problems.append(
-            f"'privileged' must be a bool, got {getattr(obj, 'privileged', 'nothing')!r}"
-        )
+    for attr, typ in (("name", str), ("privileged", bool)):
+        if not hasattr(obj, attr):
+            problems.append(f"no attribute {attr!r} ({typ.__name__})")
+        elif not isinstance(getattr(obj, attr), typ):
+            problems.append(f"{attr!r} must be a {typ.__name__}, got {getattr(obj, attr)!r}")
     for m, sig in (("reset", "reset(info, seed=None)"), ("act", "act(observation, info)")):
         if not callable(getattr(obj, m, None)):
             problems.append(f"no method {sig}")

@@ -404,7 +404,8 @@ def test_bad_configuration_file_names_file_and_field(site, tmp_path):
 
 
 def test_driver_protocol_is_checked_on_the_built_object(site):
-    with pytest.raises(ValueError, match=r"'privileged' must be a bool, got 'nothing'"):
+    no_priv = r"_NoPrivileged that does not satisfy.*no attribute 'privileged' \(bool\)"
+    with pytest.raises(ValueError, match=no_priv):
         build_driver(f"{PLUGIN}:make_no_privileged")
     with pytest.raises(ValueError, match=r"CentreKeeper does not take the options \['gain'\]"):
         build_driver("centre_keeper", options={"gain": 2.0})
