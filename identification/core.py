@@ -163,6 +163,24 @@ class ChannelProblem:
     def noise_params(self, noise: NoiseModel) -> int:
         return noise.order
 
+    def diagnose(self, fit: ChannelFit) -> Diagnosis:
+        """Residual tests of ``fit`` (one Holm family per channel at ``ALPHA``)."""
+        raise NotImplementedError
+
+    def candidates(self, fit: ChannelFit, diagnosis: Diagnosis) -> list[Term]:
+        """Effect terms (not yet in ``fit``) that could explain what ``diagnosis`` found."""
+        raise NotImplementedError
+
+    def plausible(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
+        """(sign and size of term ``ti`` plausible, why not)."""
+        raise NotImplementedError
+
+    def identifiability(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
+        """Model-specific identifiability of term ``ti`` beyond the design rank that
+        :func:`fit_channel` checks (e.g. confounders the model does not hold): (ok, why not).
+        Default: nothing beyond the rank."""
+        return True, ""
+
 
 def _split(terms: Sequence[Term]) -> tuple[list[tuple[int, Param]], list[tuple[int, Param]]]:
     lin, nl = [], []
@@ -464,7 +482,11 @@ Judge = Callable[[ChannelProblem, ChannelFit, ChannelFit, int], tuple[bool, str]
 
 
 def judge_candidate(
-    problem: Any, cur: ChannelFit, cand: ChannelFit, ti: int, dbic_max: float = DBIC_MAX
+    problem: ChannelProblem,
+    cur: ChannelFit,
+    cand: ChannelFit,
+    ti: int,
+    dbic_max: float = DBIC_MAX,
 ) -> tuple[bool, float, str]:
     """The acceptance rule: delta-BIC < ``dbic_max``, the primary parameter identifiable and
     its 95 % interval excluding the null value, and the problem's plausibility check."""
@@ -473,10 +495,9 @@ def judge_candidate(
     if not all(cand.identifiable.get((ti, p.name), True) for p in term.params):
         bad = [p.name for p in term.params if not cand.identifiable.get((ti, p.name), True)]
         return False, dbic, f"not identifiable: {', '.join(bad)} (design rank-deficient)"
-    if hasattr(problem, "identifiability"):
-        ok, why = problem.identifiability(cand, ti)
-        if not ok:
-            return False, dbic, f"not identifiable: {why}"
+    ok, why = problem.identifiability(cand, ti)
+    if not ok:
+        return False, dbic, f"not identifiable: {why}"
     if not dbic < dbic_max:
         return False, dbic, f"delta-BIC {dbic:.1f} not below {dbic_max:g}"
     if term.primary is not None:
@@ -534,15 +555,15 @@ def gram_pinv_small(C: np.ndarray) -> np.ndarray:
 
 
 def close_loop(
-    problems: Sequence[Any],
+    problems: Sequence[ChannelProblem],
     max_steps: int = 8,
     dbic_max: float = DBIC_MAX,
     log: Callable[[str], None] | None = None,
 ) -> LoopResult:
     """Fit the base of every channel, then repeatedly try the candidates the diagnosis calls
     for and apply the single best accepted one, until every residual is white or nothing is
-    accepted. Problems need ``diagnose(fit)``, ``candidates(fit, diag)`` and
-    ``plausible(fit, term_index)`` besides the :class:`ChannelProblem` interface."""
+    accepted (the problems' ``diagnose``, ``candidates`` and ``plausible``, see
+    :class:`ChannelProblem`)."""
     fits: dict[str, ChannelFit] = {}
     diags: dict[str, Diagnosis] = {}
     by_ch = {p.channel: p for p in problems}
