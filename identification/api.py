@@ -18,8 +18,9 @@ from typing import Any
 from aerohandling.measurements.bundle import Bundle, BundleError, load_bundle
 
 from ._blas import single_threaded_blas
-from .core import DBIC_MAX, LoopResult, close_loop
+from .core import DBIC_MAX, LoopResult
 from .models import MODELS
+from .protocols import Session
 from .report import build_json, render_html, summary_text
 
 FORMAT = "aerohandling-identification/1"
@@ -31,7 +32,7 @@ class Identification:
 
     data_name: str
     model: str
-    session: Any
+    session: Session
     result: LoopResult
     report: dict
     seconds: float
@@ -77,10 +78,7 @@ def identify(
 
     with single_threaded_blas():
         session = spec.build(bundle, model)
-        if hasattr(session, "run_loop"):
-            result = session.run_loop(max_steps, _log)
-        else:
-            result = close_loop(session.problems, max_steps=max_steps, log=_log)
+        result = session.run_loop(max_steps, _log)
         report = build_json(session, result, bundle.path.name, model)
     return Identification(
         bundle.path.name, model, session, result, report, time.perf_counter() - t0, log

@@ -19,7 +19,7 @@ effect adds a delay, lag or resonance). Static runs use the measured inputs.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -28,8 +28,20 @@ import numpy as np
 from aerohandling.aero_models.transient import TransientAeroModel, TransientAeroParams
 from aerohandling.measurements.bundle import Bundle, BundleError
 
-from .core import ALPHA, ChannelFit, ChannelProblem, Diagnosis, Finding, Param, Term
+from .core import (
+    ALPHA,
+    ChannelFit,
+    ChannelProblem,
+    Diagnosis,
+    Finding,
+    LoopResult,
+    Param,
+    Step,
+    Term,
+    close_loop,
+)
 from .effects import effects_for
+from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
     ccf_test,
@@ -968,7 +980,8 @@ def phase_average(run: FORun, y: np.ndarray, bins: int = 48) -> tuple[np.ndarray
 
 
 class ForcedSession:
-    """Forced-oscillation identification: data, channel problems and what the report needs."""
+    """Forced-oscillation identification: data, channel problems and what the report needs
+    (a :class:`~.protocols.Session`)."""
 
     kind = "forced_oscillation"
 
@@ -979,8 +992,12 @@ class ForcedSession:
         self.problems = make_problems(self.data, model)
         self.channels = [p.channel for p in self.problems]
 
+    def run_loop(self, max_steps: int, log: Log = None) -> LoopResult:
+        """The loop over CZ and CMY together (the best candidate of either is applied)."""
+        return close_loop(self.problems, max_steps=max_steps, log=log)
+
     # -- error measures -------------------------------------------------------------------
-    def nrmse(self, fits: dict[str, ChannelFit]) -> dict[str, float]:
+    def nrmse(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
         """NRMSE per channel over all dynamic runs (the static runs are the static fit)."""
         idx = motion_runs(self.data)
         out = {}
@@ -990,7 +1007,7 @@ class ForcedSession:
             out[p.channel] = nrmse([y[i] for i in idx], [f.prediction[i] for i in idx])
         return out
 
-    def nrmse_groups(self, fits: dict[str, ChannelFit]) -> dict[str, float]:
+    def nrmse_groups(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
         out = {}
         for p in self.problems:
             y = p.observations()
@@ -1005,6 +1022,8 @@ class ForcedSession:
 
     # -- parameters -----------------------------------------------------------------------
     def static_parameters(self) -> dict:
+        """Static fits with 95 % intervals: per channel mean, dC/d(z/L), dC/dtheta (1/rad);
+        CX mean."""
         d = self.data
         out = {}
         names = ("mean", "dC_dzL", "dC_dtheta")
@@ -1019,7 +1038,7 @@ class ForcedSession:
         out["CX"] = {"mean": {"value": d.CX, "ci95": [d.CX - 1.96 * s, d.CX + 1.96 * s]}}
         return out
 
-    def report_term(self, fit: ChannelFit, ti: int) -> tuple[dict, dict]:
+    def report_term(self, fit: ChannelFit, ti: int) -> tuple[ParamValues, ParamIntervals]:
         t = fit.terms[ti]
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
@@ -1089,7 +1108,7 @@ class ForcedSession:
             f"collapses better on {better} across speeds {self.data.speeds} (RSS ratio {ratio:.2g})"
         )
 
-    def evidence(self, step) -> str:
+    def evidence(self, step: Step) -> str:
         t = step.term
         dg = step.diag_before
         fam: dict[str, list] = {}
@@ -1142,7 +1161,7 @@ class ForcedSession:
                 bits.append("; ".join(f.description for f in fam[key][:3]))
         return "; ".join(bits)
 
-    def free_fit(self) -> dict:
+    def free_fit_reference(self) -> dict:
         """Reference only: the QUM heave row refitted freely (Cbar, stiffness and damping) to
         the heave runs. It reaches a lower NRMSE than the predictive QUM by biasing the
         coefficients: what the seed's predictive structure avoids."""
@@ -1170,7 +1189,7 @@ class ForcedSession:
             }
         return out
 
-    def notes(self, result) -> list[str]:
+    def notes(self, result: LoopResult) -> list[str]:
         d = self.data
         notes = []
         if d.V is None or d.IV is None:
@@ -1197,6 +1216,12 @@ class ForcedSession:
                     )
         return notes
 
+    def figures(self, result: LoopResult) -> list[Figure]:
+        return _fig_forced(self, result)
+
+    def extra_sections(self, result: LoopResult) -> dict:
+        return {}
+
 
 def _runs_for_figures(data: ForcedOscillationData, motion: str, n: int = 3) -> list[int]:
     idx = motion_runs(data, motion)
@@ -1206,7 +1231,7 @@ def _runs_for_figures(data: ForcedOscillationData, motion: str, n: int = 3) -> l
     return [idx[i] for i in sorted(set(pick))]
 
 
-def _fig_forced(session: ForcedSession, result) -> list[tuple[str, str, str]]:
+def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -1343,6 +1368,3 @@ def _fig_forced(session: ForcedSession, result) -> list[tuple[str, str, str]]:
             ax.legend(fontsize=7)
     figs.append(("Lissajous curves", fig_png(fig), "Phase-averaged over all cycles of each run."))
     return figs
-
-
-ForcedSession.figures = _fig_forced  # type: ignore[attr-defined]

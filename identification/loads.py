@@ -17,14 +17,27 @@ Strouhal number St = f sqrt(A) / U is not assumed but can be checked. What it la
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from aerohandling.measurements.bundle import Bundle, BundleError
 
-from .core import ALPHA, ChannelFit, ChannelProblem, Diagnosis, Finding, Param, Term
+from .core import (
+    ALPHA,
+    ChannelFit,
+    ChannelProblem,
+    Diagnosis,
+    Finding,
+    LoopResult,
+    Param,
+    Step,
+    Term,
+    close_loop,
+)
 from .effects import effects_for
+from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
     ccf_test,
@@ -411,6 +424,8 @@ class LoadChannel(ChannelProblem):
 
 
 class LoadSession:
+    """Load-series identification (a :class:`~.protocols.Session`) under ``spectral``."""
+
     kind = "load_time_series"
 
     def __init__(self, bundle: Bundle, model: str):
@@ -423,7 +438,10 @@ class LoadSession:
             raise BundleError(f"{bundle.path.name}: no load channel ({', '.join(LOAD_CHANNELS)})")
         self.problems = [LoadChannel(self.data, c) for c in self.data.channels]
 
-    def nrmse(self, fits):
+    def run_loop(self, max_steps: int, log: Log = None) -> LoopResult:
+        return close_loop(self.problems, max_steps=max_steps, log=log)
+
+    def nrmse(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
         """One-step-ahead prediction error of the spectral model (innovation over signal rms)."""
         out = {}
         for p in self.problems:
@@ -432,13 +450,13 @@ class LoadSession:
             out[p.channel] = float(np.sqrt(f.rss / f.n) / np.std(y))
         return out
 
-    def nrmse_groups(self, fits):
+    def nrmse_groups(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
         return {
             f"{p.channel}/deterministic": nrmse(p.observations(), fits[p.channel].prediction)
             for p in self.problems
         }
 
-    def report_term(self, fit, ti):
+    def report_term(self, fit: ChannelFit, ti: int) -> tuple[ParamValues, ParamIntervals]:
         t = fit.terms[ti]
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
@@ -455,7 +473,7 @@ class LoadSession:
             vals["f_hz_at_" + f"{d.speeds[0]:g}mps"] = vals["st"] * d.speeds[0] / np.sqrt(d.A)
         return vals, cis
 
-    def evidence(self, step):
+    def evidence(self, step: Step) -> str:
         bits = [f.description for f in step.diag_before.findings[:3]]
         t = step.term
         if t.effect in ("sensor_resonance", "coloured_disturbance"):
@@ -472,13 +490,13 @@ class LoadSession:
                 )
         return "; ".join(bits)
 
-    def notes(self, result):
+    def notes(self, result: LoopResult) -> list[str]:
         return [
             "NRMSE for load series: innovation rms of the spectral model over the signal rms "
             "(one-step-ahead prediction error); 'deterministic' groups: mean/lines only"
         ]
 
-    def figures(self, result):
+    def figures(self, result: LoopResult) -> list[Figure]:
         import matplotlib
 
         matplotlib.use("Agg", force=False)
@@ -531,3 +549,12 @@ class LoadSession:
             ax.legend(fontsize=7)
         figs.append(("Residual PSD", fig_png(fig), ""))
         return figs
+
+    def static_parameters(self) -> None:
+        return None
+
+    def free_fit_reference(self) -> None:
+        return None
+
+    def extra_sections(self, result: LoopResult) -> dict:
+        return {}

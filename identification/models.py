@@ -4,22 +4,27 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the CLI imports this module: no numpy/scipy at import time
+    from aerohandling.measurements.bundle import Bundle
+
+    from .protocols import Session
 
 
-def _forced(bundle: Any, model: str) -> Any:
+def _forced(bundle: Bundle, model: str) -> Session:
     from .forced import ForcedSession
 
     return ForcedSession(bundle, model)
 
 
-def _vehicle(bundle: Any, model: str) -> Any:
+def _vehicle(bundle: Bundle, model: str) -> Session:
     from .vehicle import VehicleSession
 
     return VehicleSession(bundle, model)
 
 
-def _loads(bundle: Any, model: str) -> Any:
+def _loads(bundle: Bundle, model: str) -> Session:
     from .loads import LoadSession
 
     return LoadSession(bundle, model)
@@ -27,10 +32,13 @@ def _loads(bundle: Any, model: str) -> Any:
 
 @dataclass(frozen=True)
 class ModelSpec:
+    """One ``--model``: the bundle ``kind`` it applies to and ``build(bundle, name)``, which
+    returns the family's :class:`~.protocols.Session`."""
+
     name: str
     kind: str
     description: str
-    build: Callable[[Any, str], Any]
+    build: Callable[[Bundle, str], Session]
 
 
 #: base models by ``--model`` name

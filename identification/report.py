@@ -10,11 +10,13 @@ import base64
 import html
 import io
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from .core import ALPHA, DBIC_MAX, ChannelFit, LoopResult
+from .core import ALPHA, DBIC_MAX, ChannelFit, Diagnosis, LoopResult, Step
+from .protocols import Session
 
 FORMAT = "aerohandling-identification/1"
 
@@ -37,7 +39,7 @@ def _r(x: Any) -> Any:
     return x
 
 
-def model_name(base: str, fits: dict[str, ChannelFit]) -> str:
+def model_name(base: str, fits: Mapping[str, ChannelFit]) -> str:
     parts = [base]
     for ch, f in fits.items():
         for t in f.terms:
@@ -47,7 +49,7 @@ def model_name(base: str, fits: dict[str, ChannelFit]) -> str:
     return "+".join(parts)
 
 
-def _tests(diags) -> dict:
+def _tests(diags: Mapping[str, Diagnosis]) -> dict:
     keys: list[str] = []
     for d in diags.values():
         for k in d.tests:
@@ -58,7 +60,7 @@ def _tests(diags) -> dict:
     return out
 
 
-def _params(session, fits: dict[str, ChannelFit]) -> tuple[dict, dict]:
+def _params(session: Session, fits: Mapping[str, ChannelFit]) -> tuple[dict, dict]:
     vals, cis = {}, {}
     for ch, f in fits.items():
         for i, t in enumerate(f.terms):
@@ -109,7 +111,7 @@ def _not_identifiable(result: LoopResult) -> list[dict]:
     return out
 
 
-def build_json(session, result: LoopResult, data_name: str, model: str) -> dict:
+def build_json(session: Session, result: LoopResult, data_name: str, model: str) -> dict:
     base_fits, final_fits = result.base, result.final
     bp, bci = _params(session, base_fits)
     fp, fci = _params(session, final_fits)
@@ -192,17 +194,19 @@ def build_json(session, result: LoopResult, data_name: str, model: str) -> dict:
         },
         "candidates": attempts,
     }
-    if hasattr(session, "static_parameters"):
-        doc["baseline"]["static"] = session.static_parameters()
-    if hasattr(session, "free_fit"):
-        doc["baseline"]["free_fit_reference"] = session.free_fit()
-    if hasattr(session, "extra"):
-        doc.update(session.extra(result))
+    # optional sections: each session says None (or {}) where its family has none
+    static = session.static_parameters()
+    if static is not None:
+        doc["baseline"]["static"] = static
+    free = session.free_fit_reference()
+    if free is not None:
+        doc["baseline"]["free_fit_reference"] = free
+    doc.update(session.extra_sections(result))
     doc["notes"] = session.notes(result)
     return _r(doc)
 
 
-def current_fits_before(result: LoopResult, step) -> dict[str, ChannelFit]:
+def current_fits_before(result: LoopResult, step: Step) -> dict[str, ChannelFit]:
     """Fits of every channel just before ``step`` was applied."""
     fits = dict(result.base)
     for s in result.steps:
@@ -269,7 +273,7 @@ def _table(rows: list[list[Any]], head: list[str]) -> str:
     return f"<table><tr>{h}</tr>{body}</table>"
 
 
-def render_html(session, result: LoopResult, doc: dict) -> str:
+def render_html(session: Session, result: LoopResult, doc: dict) -> str:
     import matplotlib
 
     matplotlib.use("Agg", force=False)

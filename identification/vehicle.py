@@ -28,6 +28,7 @@ phone IMU's vibration above it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
 import numba
@@ -44,10 +45,12 @@ from .core import (
     Finding,
     LoopResult,
     Param,
+    Step,
     Term,
     close_loop,
 )
 from .effects import effects_for
+from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
     ccf_test,
@@ -626,6 +629,8 @@ def _lag(x: np.ndarray, tau: float, fs: float) -> np.ndarray:
 
 
 class VehicleSession:
+    """Vehicle-test identification (a :class:`~.protocols.Session`): the yaw rate, then ay."""
+
     kind = "vehicle_test"
 
     def __init__(self, bundle: Bundle, model: str):
@@ -638,7 +643,7 @@ class VehicleSession:
         self.problems = [self.yaw]
         self.channels = ["r", "ay"]
 
-    def run_loop(self, max_steps: int, log) -> LoopResult:
+    def run_loop(self, max_steps: int, log: Log = None) -> LoopResult:
         """The loop on the yaw rate first (it carries the dynamics), then on ay predicted with
         the yaw-rate model (its vehicle-level effects included)."""
         res_r = close_loop([self.yaw], max_steps=max_steps, log=log)
@@ -654,17 +659,17 @@ class VehicleSession:
             attempts=res_r.attempts + res_a.attempts,
         )
 
-    def nrmse(self, fits: dict[str, ChannelFit]) -> dict[str, float]:
+    def nrmse(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
         out = {}
         for p in self.problems:
             if p.channel in fits:
                 out[p.channel] = nrmse(p.observations(), fits[p.channel].prediction)
         return out
 
-    def nrmse_groups(self, fits):
+    def nrmse_groups(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
         return {}
 
-    def report_term(self, fit: ChannelFit, ti: int) -> tuple[dict, dict]:
+    def report_term(self, fit: ChannelFit, ti: int) -> tuple[ParamValues, ParamIntervals]:
         t = fit.terms[ti]
         vals = fit.term_values(ti)
         cis = {n: list(fit.ci95(ti, n)) for n in vals}
@@ -698,6 +703,8 @@ class VehicleSession:
         return vals, cis
 
     def static_parameters(self) -> dict:
+        """Geometry the model is built on (m, m^2), the identification rate (Hz), the speed
+        range (m/s) and which defaults were used."""
         d = self.data
         return {
             "wheelbase_m": d.L,
@@ -709,12 +716,15 @@ class VehicleSession:
             "defaults_used": d.defaults_used,
         }
 
-    def evidence(self, step) -> str:
+    def free_fit_reference(self) -> None:
+        return None
+
+    def evidence(self, step: Step) -> str:
         dg = step.diag_before
         bits = [f.description for f in dg.findings[:4]]
         return "; ".join(bits)
 
-    def notes(self, result) -> list[str]:
+    def notes(self, result: LoopResult) -> list[str]:
         d = self.data
         notes = [
             f"signals low-pass filtered (zero phase) and decimated to {d.fs:g} Hz; NRMSE on those",
@@ -738,8 +748,15 @@ class VehicleSession:
                 notes.append("not identifiable in the final yaw model: " + ", ".join(bad))
         return notes
 
+    def figures(self, result: LoopResult) -> list[Figure]:
+        return _figures(self, result)
 
-def _figures(session: VehicleSession, result) -> list[tuple[str, str, str]]:
+    def extra_sections(self, result: LoopResult) -> dict:
+        """``profiles``: profile likelihoods of the steering ratio and the CAN-IMU skew."""
+        return _profiles(self, result)
+
+
+def _figures(session: VehicleSession, result: LoopResult) -> list[Figure]:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -850,10 +867,7 @@ def _figures(session: VehicleSession, result) -> list[tuple[str, str, str]]:
     return figs
 
 
-VehicleSession.figures = _figures  # type: ignore[attr-defined]
-
-
-def _profiles(session: VehicleSession, result) -> dict:
+def _profiles(session: VehicleSession, result: LoopResult) -> dict:
     """Profile likelihoods on the final yaw-rate structure: the steering ratio held at
     values from 10 to 35 and the CAN-IMU skew from -0.2 to 0.3 s (every other parameter
     refitted). Delta = -2 log-likelihood relative to the best grid point; an approximate
@@ -910,6 +924,3 @@ def _interval(rows):
         "approx_95": [float(inside.min()), float(inside.max())] if inside.size else None,
         "at_grid_edge": bool(inside.size and (inside.min() == vals[0] or inside.max() == vals[-1])),
     }
-
-
-VehicleSession.extra = _profiles  # type: ignore[attr-defined]
