@@ -1,16 +1,32 @@
-"""The effect library: the FORMAT.md §2 vocabulary as a registry of augmentations.
+"""The effect library: the FORMAT.md §2 vocabulary as a registry of augmentations, and the
+parts of the effects that are the same in every model family.
 
 Each :class:`EffectSpec` says which bundle kinds it applies to, which residual findings call
 for it (diagnostic *families*: ``forcing`` = structure at the input / forcing frequencies,
 ``mean``, ``trend``, ``spectral`` = residual PSD peak, ``whiteness`` = Ljung-Box on the whitened
-residual), its parameters and what it does. A model module implements the augmentation itself:
-``problem.make_terms(effect, fit, diagnosis)`` returns the candidate :class:`~.core.Term` s and
-``problem.design`` knows how each term changes the prediction.
+residual), its parameters and what it does. A model module builds the candidate
+:class:`~.core.Term` s (``problem.candidates``) and its ``problem.design`` knows how each term
+changes the prediction.
+
+Shared here (one implementation, parameterised where the families differ): the terms of
+``drift``, ``coupling``, ``periodic_disturbance``, ``sensor_resonance`` and
+``coloured_disturbance``; the design columns of ``drift`` and ``periodic_disturbance``; the
+frequency search, report and plausibility test of ``periodic_disturbance``; the noise-model
+factors of ``sensor_resonance`` and ``coloured_disturbance``. What an effect does to a family's
+prediction where the families differ in substance (the measurement chain of a harmonic model
+against a time-domain simulation, a coupling to another channel's dynamic part against one to
+a raw signal) stays in the family's module.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+
+import numpy as np
+
+from .core import ChannelFit, Finding, Param, Term
+from .stats import wald_p
 
 FO, VT, LT = "forced_oscillation", "vehicle_test", "load_time_series"
 
@@ -145,3 +161,186 @@ def effects_for(kind: str, families: set[str]) -> list[EffectSpec]:
         if kind in s.kinds
         and (set(s.families) | set(EXTRA_FAMILIES.get((kind, s.name), ()))) & families
     ]
+
+
+# ----------------------------------------------------------------------------- shared parts
+
+#: noise-shape effects: a channel's noise model holds at most one of them (a second factor
+#: would trade against the first)
+NOISE_SHAPE = ("coloured_disturbance", "sensor_resonance")
+
+#: a second-order noise-model factor (kind 'resonance' or 'band', centre frequency, damping
+#: ratio of the poles, damping ratio of the zeros; :func:`~.stats.fit_noise`)
+NoiseFactor = tuple[str, float, float, float]
+
+NlValues = Mapping[tuple[int, str], float]  # nonlinear parameter values by (term, name)
+
+
+def drift_term(channel: str) -> Term:
+    """``drift``: a linear trend within each run, ``rate_per_s`` in channel units per s."""
+    return Term("drift", channel, "", (Param("rate_per_s", 0.0),), primary="rate_per_s")
+
+
+def drift_column(t: np.ndarray) -> np.ndarray:
+    """Design column of ``drift`` in one run: time about the run's mean time (s)."""
+    return t - t.mean()
+
+
+def coupling_term(channel: str, source: str) -> Term:
+    """``coupling``: ``kappa`` x (the family's signal of ``source``) added to ``channel``.
+
+    The term is the same in every family; the column is not (another channel's dynamic part
+    through the chain, a raw signal, a demeaned load channel): see each ``design``."""
+    return Term("coupling", channel, source, (Param("kappa", 0.0),), primary="kappa")
+
+
+# -- periodic_disturbance ---------------------------------------------------------------
+
+
+def narrow_line(peaks: Iterable[Finding]) -> tuple[float, float] | None:
+    """(frequency (Hz), bin width (Hz)) of the first residual PSD peak no wider than three
+    bins (a line, not a band); None if there is none."""
+    for pk in peaks:
+        extra = dict(pk.extra)
+        if extra.get("width_hz", 0.0) <= 3.0 * extra.get("df", 1.0):
+            return float(pk.frequency_hz), extra.get("df", 1.0)
+    return None
+
+
+def line_search(segments: Sequence[tuple[np.ndarray, np.ndarray]], f0: float, df: float) -> float:
+    """Frequency (Hz) in f0 +- df of the sinusoid (free amplitude and phase per run) that
+    explains most of the residual; ``segments`` are (time (s), residual) per run; the grid
+    step is a tenth of the longest record's resolution."""
+    step = 0.1 / max(t[-1] for t, _ in segments)
+    grid = np.arange(max(0.2, f0 - df), f0 + df + step, step)
+    best = (-1.0, f0)
+    for f in grid:
+        tot = 0.0
+        for t, e in segments:
+            w = 2 * np.pi * f * t
+            c, sn = np.cos(w), np.sin(w)
+            G = np.array([[c @ c, c @ sn], [c @ sn, sn @ sn]])
+            b = np.array([c @ e, sn @ e])
+            try:
+                tot += float(b @ np.linalg.solve(G, b))
+            except np.linalg.LinAlgError:  # a run too short to tell cos from sin: no evidence
+                continue
+        if tot > best[0]:
+            best = (tot, float(f))
+    return best[1]
+
+
+def periodic_term(channel: str, f_hz: float, n_runs: int, *, noise: bool) -> Term:
+    """``periodic_disturbance`` at ``f_hz`` (searched, then held: one BIC parameter more,
+    ``extra_k``); the cosine and sine amplitudes ``a_i``, ``b_i`` of every run are linear.
+
+    ``noise``: the family's noise model depends on the line (fitted to a residual with the
+    line removed), so the fit must rebuild it for this term."""
+    params = [Param(f"a_{ri}", 0.0) for ri in range(n_runs)]
+    params += [Param(f"b_{ri}", 0.0) for ri in range(n_runs)]
+    info = (("f_hz", f_hz), ("extra_k", 1))
+    return Term(
+        "periodic_disturbance",
+        channel,
+        f"{f_hz:.2f}Hz",
+        tuple(params),
+        primary=None,
+        noise=noise,
+        info=info,
+    )
+
+
+def periodic_column(t: np.ndarray, term: Term, pname: str, run_index: int) -> np.ndarray:
+    """Design column of amplitude ``pname`` (``a_i``: cosine, ``b_i``: sine) of a
+    ``periodic_disturbance`` term in run ``run_index`` with time ``t`` (s): zero outside run
+    i."""
+    if int(pname.split("_")[1]) != run_index:
+        return np.zeros(t.size)
+    w = 2 * np.pi * term.get("f_hz")
+    return np.cos(w * t) if pname.startswith("a_") else np.sin(w * t)
+
+
+def periodic_report(fit: ChannelFit, ti: int) -> dict[str, float]:
+    """Reported ``periodic_disturbance``: its frequency (Hz) and rms over runs of the line's
+    amplitude sqrt(a_i^2 + b_i^2) (channel units)."""
+    vals = fit.term_values(ti)
+    a = np.array([vals[k] for k in vals if k.startswith("a_")])
+    b = np.array([vals[k] for k in vals if k.startswith("b_")])
+    return {"f_hz": fit.terms[ti].get("f_hz"), "amplitude": float(np.sqrt(np.mean(a**2 + b**2)))}
+
+
+def joint_wald_p(fit: ChannelFit, ti: int) -> float:
+    """p-value of the joint Wald test that every parameter of term ``ti`` is zero, with the
+    fit's full (HAC + fixed-parameter) covariance: the plausibility test of effects with one
+    amplitude per run (a line, per-run offsets), whose single intervals say little."""
+    idx = [j for j, (i, _) in enumerate(fit.names) if i == ti]
+    return wald_p(fit.theta[idx], fit.cov[np.ix_(idx, idx)])
+
+
+# -- sensor_resonance and coloured_disturbance ---------------------------------------------
+
+
+def resonance_term(
+    channel: str,
+    fn_grid: Sequence[float],
+    fn_bounds: tuple[float, float],
+    zeta_bounds: tuple[float, float],
+    zeta_grid: Sequence[float],
+) -> Term:
+    """``sensor_resonance``: a second-order mode in cascade with the output (natural
+    frequency ``fn_hz`` searched from ``fn_grid`` in ``fn_bounds``, Hz; damping ratio
+    ``zeta`` from 0.05 in ``zeta_bounds``). A noise term: the mode colours the noise."""
+    return Term(
+        "sensor_resonance",
+        channel,
+        "",
+        (
+            Param("fn_hz", fn_grid[0], *fn_bounds, False, tuple(fn_grid), "Hz"),
+            Param("zeta", 0.05, *zeta_bounds, False, tuple(zeta_grid)),
+        ),
+        primary=None,
+        noise=True,
+    )
+
+
+def resonant(fit: ChannelFit, ti: int) -> bool:
+    """Is the fitted resonance distinctly resonant: the 95 % interval of its damping ratio
+    ends below the upper bound of its search range?"""
+    zeta = next(p for p in fit.terms[ti].params if p.name == "zeta")
+    return not fit.ci95(ti, "zeta")[1] >= zeta.upper  # written so: a NaN interval passes
+
+
+def band_term(channel: str, centre: Param, zeta_grid: Sequence[float]) -> Term:
+    """``coloured_disturbance``: an additive band-limited disturbance, a peak factor of the
+    noise model at ``centre`` (``fn_hz`` in Hz, or a Strouhal number ``st`` for loads), pole
+    damping ``zeta`` and zero/pole damping ``ratio`` (> 1: a peak; the null is 1, no band)."""
+    return Term(
+        "coloured_disturbance",
+        channel,
+        "",
+        (
+            centre,
+            Param("zeta", 0.1, 0.005, 0.5, False, tuple(zeta_grid)),
+            Param("ratio", 3.0, 1.0, 40.0, False, (2.0, 5.0)),
+        ),
+        primary="ratio",
+        null=1.0,
+        noise=True,
+    )
+
+
+def noise_factors(
+    terms: Sequence[Term], nl: NlValues, band_centre: str = "fn_hz"
+) -> list[NoiseFactor]:
+    """Noise-model factors of the structure's resonance and band terms, in term order: a
+    resonance is a pole pair (zeros undamped: 0), a band a peak whose zeros have damping
+    ``zeta`` x ``ratio`` (below 1). ``band_centre`` names the band's centre parameter (its
+    value is returned as is: a Strouhal number stays one)."""
+    out: list[NoiseFactor] = []
+    for i, t in enumerate(terms):
+        if t.effect == "sensor_resonance":
+            out.append(("resonance", nl[(i, "fn_hz")], nl[(i, "zeta")], 0.0))
+        elif t.effect == "coloured_disturbance":
+            z = nl[(i, "zeta")]
+            out.append(("band", nl[(i, band_centre)], z, min(0.999, z * nl[(i, "ratio")])))
+    return out

@@ -40,7 +40,23 @@ from .core import (
     Term,
     close_loop,
 )
-from .effects import effects_for
+from .effects import (
+    NOISE_SHAPE,
+    band_term,
+    coupling_term,
+    drift_column,
+    drift_term,
+    effects_for,
+    joint_wald_p,
+    line_search,
+    narrow_line,
+    noise_factors,
+    periodic_column,
+    periodic_report,
+    periodic_term,
+    resonance_term,
+    resonant,
+)
 from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
@@ -293,7 +309,6 @@ def chain_response(terms: Sequence[Term], nl: dict, s: np.ndarray) -> np.ndarray
 
 
 CHAIN = ("time_delay", "first_order_lag", "sensor_resonance")
-EXT_NOISE = ("coloured_disturbance", "sensor_resonance")
 P_BASE = 6  # AR order cap of the (smooth) noise model
 PEAK_RATIO = 1.5  # a PSD peak must also be this many times its background
 ROW = {"CZ": 0, "CMY": 1}
@@ -469,15 +484,12 @@ class ForcedChannel(ChannelProblem):
         """Design column built in the time domain (not passed through the chain)."""
         eff = t.effect
         if eff == "drift":
-            return run.t - run.t.mean()
+            return drift_column(run.t)
         if eff == "nonlinear_stiffness":
             q = run.input_series[t.target.split(":")[0]]
             return q**2 if pname == "k2" else q**3
         if eff == "periodic_disturbance":
-            if int(pname.split("_")[1]) != ri:
-                return np.zeros(run.n)
-            w = 2 * np.pi * t.get("f_hz")
-            return np.cos(w * run.t) if pname.startswith("a_") else np.sin(w * run.t)
+            return periodic_column(run.t, t, pname, ri)
         if eff == "offset":
             return np.zeros(run.n) if run.static else np.ones(run.n)
         if run.static:
@@ -491,14 +503,7 @@ class ForcedChannel(ChannelProblem):
         periodic = tuple(
             round(t.get("f_hz"), 6) for t in terms if t.effect == "periodic_disturbance"
         )
-        factors = []
-        for i, t in enumerate(terms):
-            if t.effect == "sensor_resonance":
-                factors.append(("resonance", nl[(i, "fn_hz")], nl[(i, "zeta")], 0.0))
-            elif t.effect == "coloured_disturbance":
-                z = nl[(i, "zeta")]
-                factors.append(("band", nl[(i, "fn_hz")], z, min(0.999, z * nl[(i, "ratio")])))
-        return self._noise(periodic, tuple(factors))
+        return self._noise(periodic, tuple(noise_factors(terms, nl)))
 
     def _noise(self, periodic: tuple, factors: tuple) -> NoiseModel:
         key = (
@@ -748,66 +753,43 @@ class ForcedChannel(ChannelProblem):
             par = Param("tau_s", taus[min(1, len(taus) - 1)], 0.0, 0.05, False, taus, "s")
             return [Term(effect, ch, "", (par,), primary="tau_s")]
         if effect == "sensor_resonance":
-            if have_eff & set(EXT_NOISE) or fn_lo >= fn_hi:
+            if have_eff & set(NOISE_SHAPE) or fn_lo >= fn_hi:
                 return []
             hints = [f for f in peak_f + self.resonance_hints(fit) if fn_lo < f < fn_hi]
             grid = tuple(dict.fromkeys(round(f, 2) for f in hints)) or tuple(
                 f for f in (20.0, 40.0, 80.0, 150.0) if fn_lo < f < fn_hi
             )
-            return [self._resonance(grid[:3], fn_lo, fn_hi)] if grid else []
+            # a balance / mount mode: above the forcing, damping up to 0.7
+            return (
+                [resonance_term(ch, grid[:3], (fn_lo, fn_hi), (0.005, 0.7), (0.03, 0.12))]
+                if grid
+                else []
+            )
         if effect == "coupling":
             if all(self.other in r.Y for r in d.dynamic_runs):
-                return [Term(effect, ch, self.other, (Param("kappa", 0.0),), primary="kappa")]
+                return [coupling_term(ch, self.other)]
             return []
         if effect == "offset":
             return [Term(effect, ch, "", (Param("offset", 0.0),), primary="offset")]
         if effect == "drift":
-            return [Term(effect, ch, "", (Param("rate_per_s", 0.0),), primary="rate_per_s")]
+            return [drift_term(ch)]
         if effect == "periodic_disturbance":
-            if "periodic_disturbance" in have_eff:
+            line = None if "periodic_disturbance" in have_eff else narrow_line(peaks)
+            if line is None:
                 return []
-            for pk in peaks:
-                if dict(pk.extra).get("width_hz", 0.0) <= 3.0 * dict(pk.extra).get("df", 1.0):
-                    f0 = self._line_search(fit, pk.frequency_hz, dict(pk.extra).get("df", 1.0))
-                    # the frequency is searched (fine grid, see _line_search) and then held:
-                    # one parameter more in the BIC, the amplitudes are linear
-                    params = [Param(f"a_{ri}", 0.0) for ri in range(len(d.runs))]
-                    params += [Param(f"b_{ri}", 0.0) for ri in range(len(d.runs))]
-                    info = (("f_hz", f0), ("extra_k", 1))
-                    return [
-                        Term(
-                            effect,
-                            ch,
-                            f"{f0:.2f}Hz",
-                            tuple(params),
-                            primary=None,
-                            noise=True,
-                            info=info,
-                        )
-                    ]
-            return []
+            # the frequency is searched (fine grid, see _line_search) and then held; the
+            # noise model is fitted with the line removed, so the term is a noise term
+            f0 = self._line_search(fit, *line)
+            return [periodic_term(ch, f0, len(d.runs), noise=True)]
         if effect == "coloured_disturbance":
             # a noise-shape candidate only once the input-driven structure is explained: a
             # band factor in the noise model can soak up a deterministic misfit
-            if have_eff & set(EXT_NOISE) or any(f.family == "forcing" for f in diag.findings):
+            if have_eff & set(NOISE_SHAPE) or any(f.family == "forcing" for f in diag.findings):
                 return []
             hints = [f for f in peak_f + self.resonance_hints(fit) if 0.5 < f < 0.45 * self.fs]
             grid = tuple(dict.fromkeys(round(f, 2) for f in hints))[:2] or (10.0, 30.0, 60.0)
-            return [
-                Term(
-                    effect,
-                    ch,
-                    "",
-                    (
-                        Param("fn_hz", grid[0], 0.5, 0.45 * self.fs, False, grid, "Hz"),
-                        Param("zeta", 0.1, 0.005, 0.5, False, (0.03, 0.1)),
-                        Param("ratio", 3.0, 1.0, 40.0, False, (2.0, 5.0)),
-                    ),
-                    primary="ratio",
-                    null=1.0,
-                    noise=True,
-                )
-            ]
+            centre = Param("fn_hz", grid[0], 0.5, 0.45 * self.fs, False, grid, "Hz")
+            return [band_term(ch, centre, (0.03, 0.1))]
         return []
 
     def resonance_hints(self, fit: ChannelFit) -> list[float]:
@@ -828,44 +810,13 @@ class ForcedChannel(ChannelProblem):
         return out
 
     def _line_search(self, fit: ChannelFit, f0: float, df: float) -> float:
-        """Frequency in f0 +- df of the sinusoid (free amplitude and phase per run) that
-        explains most of the model-free residual, on a grid a tenth of the finest run's
-        resolution."""
-        d = self.data
+        """:func:`~.effects.line_search` on the model-free residual (each run without its
+        constant, trend and forcing harmonics: the forcing must not pull the line)."""
         pe = []
-        for run, e in zip(d.runs, fit.residual, strict=True):
+        for run, e in zip(self.data.runs, fit.residual, strict=True):
             B, M = run.pure_projector
-            pe.append((run, e - B @ (M @ e)))
-        step = 0.1 / max(r.t[-1] for r in d.runs)
-        grid = np.arange(max(0.2, f0 - df), f0 + df + step, step)
-        best = (-1.0, f0)
-        for f in grid:
-            tot = 0.0
-            for run, e in pe:
-                w = 2 * np.pi * f * run.t
-                c, sn = np.cos(w), np.sin(w)
-                G = np.array([[c @ c, c @ sn], [c @ sn, sn @ sn]])
-                b = np.array([c @ e, sn @ e])
-                try:
-                    tot += float(b @ np.linalg.solve(G, b))
-                except np.linalg.LinAlgError:
-                    continue
-            if tot > best[0]:
-                best = (tot, float(f))
-        return best[1]
-
-    def _resonance(self, grid_f, lo, hi) -> Term:
-        return Term(
-            "sensor_resonance",
-            self.channel,
-            "",
-            (
-                Param("fn_hz", grid_f[0], lo, hi, False, tuple(grid_f), "Hz"),
-                Param("zeta", 0.05, 0.005, 0.7, False, (0.03, 0.12)),
-            ),
-            primary=None,
-            noise=True,
-        )
+            pe.append((run.t, e - B @ (M @ e)))
+        return line_search(pe, f0, df)
 
     def identifiability(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
         """Beyond the rank of the fitted design: a term must also be distinguishable from
@@ -913,7 +864,7 @@ class ForcedChannel(ChannelProblem):
             lo, hi = fit.ci95(ti, "fn_hz")
             if not hi < 0.5 * self.fs:
                 return False, "resonance frequency not bounded below Nyquist"
-            if fit.ci95(ti, "zeta")[1] >= 0.7:
+            if not resonant(fit, ti):
                 return False, "damping not distinctly resonant"
         elif t.effect == "coloured_disturbance":
             lo, hi = fit.ci95(ti, "fn_hz")
@@ -940,8 +891,7 @@ class ForcedChannel(ChannelProblem):
             if abs(v["offset"]) > 0.2:
                 return False, "offset beyond 0.2"
         elif t.effect == "periodic_disturbance":
-            idx = [fit.names.index((ti, n)) for n in v]
-            p = wald_p(fit.theta[idx], fit.cov[np.ix_(idx, idx)])
+            p = joint_wald_p(fit, ti)
             if not p < ALPHA:
                 return False, f"joint Wald p = {p:.3g} of the amplitudes"
         return True, ""
@@ -1042,10 +992,7 @@ class ForcedSession:
         t = fit.terms[ti]
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
-            idx_a = [fit.names.index((ti, n)) for n in vals if n.startswith("a_")]
-            idx_b = [fit.names.index((ti, n)) for n in vals if n.startswith("b_")]
-            amp = np.sqrt(fit.theta[idx_a] ** 2 + fit.theta[idx_b] ** 2)
-            return {"f_hz": t.get("f_hz"), "amplitude": float(np.sqrt(np.mean(amp**2)))}, {}
+            return periodic_report(fit, ti), {}
         return vals, {n: list(fit.ci95(ti, n)) for n in vals}
 
     # -- evidence -------------------------------------------------------------------------

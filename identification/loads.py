@@ -36,7 +36,23 @@ from .core import (
     Term,
     close_loop,
 )
-from .effects import effects_for
+from .effects import (
+    NOISE_SHAPE,
+    band_term,
+    coupling_term,
+    drift_column,
+    drift_term,
+    effects_for,
+    joint_wald_p,
+    line_search,
+    narrow_line,
+    noise_factors,
+    periodic_column,
+    periodic_report,
+    periodic_term,
+    resonance_term,
+    resonant,
+)
 from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
@@ -155,26 +171,14 @@ class LoadChannel(ChannelProblem):
                 elif t.effect == "offset":
                     X[:, j] = 1.0 if int(pname.split("_")[1]) == ri else 0.0
                 elif t.effect == "drift":
-                    X[:, j] = run.t - run.t.mean()
+                    X[:, j] = drift_column(run.t)
                 elif t.effect == "coupling":
                     X[:, j] = run.y[t.target] - np.mean(run.y[t.target])
                 elif t.effect == "periodic_disturbance":
-                    if int(pname.split("_")[1]) == ri:
-                        w = 2 * np.pi * t.get("f_hz")
-                        X[:, j] = np.cos(w * run.t) if pname.startswith("a_") else np.sin(w * run.t)
+                    X[:, j] = periodic_column(run.t, t, pname, ri)
             y0s.append(np.zeros(n))
             Xs.append(X)
         return y0s, Xs
-
-    def _factors(self, terms, nl):
-        fac = []
-        for i, t in enumerate(terms):
-            if t.effect == "sensor_resonance":
-                fac.append(("resonance", nl[(i, "fn_hz")], nl[(i, "zeta")], 0.0, None))
-            elif t.effect == "coloured_disturbance":
-                z = nl[(i, "zeta")]
-                fac.append(("band", nl[(i, "st")], z, min(0.999, z * nl[(i, "ratio")]), "st"))
-        return fac
 
     def noise(self, terms, nl, residual, base):
         """Per-speed AR models of the current residual (deterministic parts removed) with the
@@ -187,20 +191,19 @@ class LoadChannel(ChannelProblem):
             ya = np.concatenate(self._y)
             beta = gram_pinv(Xa) @ (Xa.T @ ya)
             residual = [a - b @ beta for a, b in zip(self._y, X, strict=True)]
-        fac = self._factors(terms, nl)
+        # the band is centred at a Strouhal number (converted to Hz per speed below), a
+        # resonance in Hz (the same at every speed)
+        fac = noise_factors(terms, nl, band_centre="st")
         key = (
             tuple(np.round([float(np.sum(r[:50])) for r in residual], 12)),
-            tuple((k, round(a, 9), round(b, 9), round(c, 9)) for k, a, b, c, _ in fac),
+            tuple((k, round(a, 9), round(b, 9), round(c, 9)) for k, a, b, c in fac),
         )
         if key in self._cache:
             return self._cache[key]
         models = {}
         for U in d.speeds:
             segs = [e for e, r in zip(residual, d.runs, strict=True) if r.U == U]
-            f_u = [
-                (k, fn * U / np.sqrt(d.A) if kind == "st" else fn, z, zd)
-                for k, fn, z, zd, kind in fac
-            ]
+            f_u = [(k, fn * U / np.sqrt(d.A) if k == "band" else fn, z, zd) for k, fn, z, zd in fac]
             order = None
             if fac and base is not None and isinstance(base, GroupedNoise):
                 order = base.models[U].order
@@ -314,92 +317,41 @@ class LoadChannel(ChannelProblem):
         for spec in effects_for("load_time_series", diag.families()):
             name = spec.name
             if name == "periodic_disturbance" and name not in eff:
-                for pk in peaks:
-                    if dict(pk.extra).get("width_hz", 0) <= 3 * dict(pk.extra).get("df", 1):
-                        f0 = self._line_search(fit, pk.frequency_hz, dict(pk.extra).get("df", 1))
-                        params = [Param(f"a_{ri}", 0.0) for ri in range(len(d.runs))]
-                        params += [Param(f"b_{ri}", 0.0) for ri in range(len(d.runs))]
-                        info = (("f_hz", f0), ("extra_k", 1))
-                        out.append(Term(name, ch, f"{f0:.2f}Hz", tuple(params), info=info))
-                        break
-            elif name in ("sensor_resonance", "coloured_disturbance") and not eff & {
-                "sensor_resonance",
-                "coloured_disturbance",
-            }:
+                line = narrow_line(peaks)
+                if line is not None:
+                    # searched on the residual itself (no forcing to remove); the noise model
+                    # is re-estimated from the candidate's residual, so not a noise term
+                    pe = [(r.t, e) for r, e in zip(d.runs, fit.residual, strict=True)]
+                    f0 = line_search(pe, *line)
+                    out.append(periodic_term(ch, f0, len(d.runs), noise=False))
+            elif name in NOISE_SHAPE and not eff & set(NOISE_SHAPE):
                 grid = tuple(h for h in hints if 0.2 < h < 0.45 * self.fs) or (5.0, 15.0)
                 if name == "sensor_resonance":
-                    out.append(
-                        Term(
-                            name,
-                            ch,
-                            "",
-                            (
-                                Param("fn_hz", grid[0], 0.2, 0.45 * self.fs, False, grid, "Hz"),
-                                Param("zeta", 0.05, 0.003, 0.5, False, (0.02, 0.06, 0.2)),
-                            ),
-                            noise=True,
-                        )
-                    )
+                    fn_bounds = (0.2, 0.45 * self.fs)
+                    out.append(resonance_term(ch, grid, fn_bounds, (0.003, 0.5), (0.02, 0.06, 0.2)))
                 else:
+                    # a wake band: centred at a Strouhal number, the same at every speed
                     sts = tuple(d.st(g, U0) for g in grid)
-                    out.append(
-                        Term(
-                            name,
-                            ch,
-                            "",
-                            (
-                                Param(
-                                    "st",
-                                    sts[0],
-                                    d.st(0.2, U0),
-                                    d.st(0.45 * self.fs, max(d.speeds)),
-                                    False,
-                                    sts,
-                                ),
-                                Param("zeta", 0.1, 0.005, 0.5, False, (0.03, 0.1, 0.3)),
-                                Param("ratio", 3.0, 1.0, 40.0, False, (2.0, 5.0)),
-                            ),
-                            primary="ratio",
-                            null=1.0,
-                            noise=True,
-                        )
-                    )
+                    st_max = d.st(0.45 * self.fs, max(d.speeds))
+                    centre = Param("st", sts[0], d.st(0.2, U0), st_max, False, sts)
+                    out.append(band_term(ch, centre, (0.03, 0.1, 0.3)))
             elif name == "offset" and len(d.runs) > 1 and ("offset", "") not in have:
                 params = tuple(Param(f"o_{ri}", 0.0) for ri in range(1, len(d.runs)))
                 out.append(Term(name, ch, "", params))
             elif name == "drift" and ("drift", "") not in have:
-                out.append(Term(name, ch, "", (Param("rate_per_s", 0.0),), primary="rate_per_s"))
+                out.append(drift_term(ch))
             elif name == "coupling":
                 for f in diag.findings:
                     o = dict(f.extra).get("other")
                     if o and ("coupling", o) not in have:
-                        out.append(Term(name, ch, o, (Param("kappa", 0.0),), primary="kappa"))
+                        out.append(coupling_term(ch, o))
         return out
-
-    def _line_search(self, fit: ChannelFit, f0: float, df: float) -> float:
-        """Frequency within f0 +- df of the sinusoid (free amplitude and phase per run)
-        that explains most of the residual; grid a tenth of the record resolution."""
-        d = self.data
-        step = 0.1 / max(r.t[-1] for r in d.runs)
-        best = (-1.0, f0)
-        for f in np.arange(max(0.2, f0 - df), f0 + df + step, step):
-            tot = 0.0
-            for run, e in zip(d.runs, fit.residual, strict=True):
-                w = 2 * np.pi * f * run.t
-                c, sn = np.cos(w), np.sin(w)
-                G = np.array([[c @ c, c @ sn], [c @ sn, sn @ sn]])
-                bb = np.array([c @ e, sn @ e])
-                tot += float(bb @ np.linalg.solve(G, bb))
-            if tot > best[0]:
-                best = (tot, float(f))
-        return best[1]
 
     def plausible(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
         t = fit.terms[ti]
         v = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
-            idx = [fit.names.index((ti, n)) for n in v]
-            p = wald_p(fit.theta[idx], fit.cov[np.ix_(idx, idx)])
+            p = joint_wald_p(fit, ti)
             if not p < ALPHA:
                 return False, f"joint Wald p = {p:.3g}"
         if t.effect == "coloured_disturbance":
@@ -409,13 +361,10 @@ class LoadChannel(ChannelProblem):
             res = 1.0 / float(np.median([r.t[-1] for r in self.data.runs]))
             if width < 3 * res:
                 return False, "band narrower than the records resolve: a line, not a band"
-        if t.effect == "sensor_resonance":
-            lo, hi = fit.ci95(ti, "zeta")
-            if hi >= 0.5:
-                return False, "damping not distinctly resonant"
+        if t.effect == "sensor_resonance" and not resonant(fit, ti):
+            return False, "damping not distinctly resonant"
         if t.effect == "offset":
-            idx = [fit.names.index((ti, n)) for n in v]
-            p = wald_p(fit.theta[idx], fit.cov[np.ix_(idx, idx)])
+            p = joint_wald_p(fit, ti)
             if not p < ALPHA:
                 return False, f"joint Wald p = {p:.3g}"
         if t.effect == "coupling" and abs(v["kappa"]) > 10:
@@ -460,9 +409,7 @@ class LoadSession:
         t = fit.terms[ti]
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
-            a = np.array([vals[k] for k in vals if k.startswith("a_")])
-            b = np.array([vals[k] for k in vals if k.startswith("b_")])
-            return {"f_hz": t.get("f_hz"), "amplitude": float(np.sqrt(np.mean(a**2 + b**2)))}, {}
+            return periodic_report(fit, ti), {}
         if t.effect == "offset":
             o = np.array(list(vals.values()))
             return {"max_abs_offset": float(np.max(np.abs(o)))}, {}

@@ -49,7 +49,7 @@ from .core import (
     Term,
     close_loop,
 )
-from .effects import effects_for
+from .effects import coupling_term, drift_column, drift_term, effects_for
 from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
@@ -407,7 +407,7 @@ class VehicleChannel(ChannelProblem):
         if t.effect == "coupling":
             return run.sig[t.target]
         if t.effect == "drift":
-            return run.t - run.t.mean()
+            return drift_column(run.t)
         raise KeyError(f"no column for {t.effect}.{pname}")
 
     def noise(self, terms, nl, residual, base):
@@ -557,12 +557,12 @@ class VehicleChannel(ChannelProblem):
         if effect == "steering_compliance" and ch == "r" and d.has_tsw:
             return [Term(effect, ch, "T_sw", (Param("k_c", 0.0),), primary="k_c")]
         if effect == "coupling" and ch == "ay":
-            out = [Term(effect, ch, "roll", (Param("kappa", 0.0),), primary="kappa")]
+            out = [coupling_term(ch, "roll")]
             if d.has_ax:
-                out.append(Term(effect, ch, "ax", (Param("kappa", 0.0),), primary="kappa"))
+                out.append(coupling_term(ch, "ax"))
             return out
         if effect == "drift":
-            return [Term(effect, ch, "", (Param("rate_per_s", 0.0),), primary="rate_per_s")]
+            return [drift_term(ch)]
         return []
 
     def plausible(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
