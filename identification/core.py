@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from scipy import optimize, stats
 
-from .stats import NoiseModel, gram_pinv, hac_cov, lsq
+from .stats import Noise, gram_pinv, hac_cov, lsq
 
 Z95 = float(stats.norm.ppf(0.975))
 ALPHA = 0.01  # level of every residual test (Holm-corrected per channel)
@@ -89,7 +89,7 @@ class ChannelFit:
     prediction: list[np.ndarray]
     residual: list[np.ndarray]
     white: list[np.ndarray]
-    noise: NoiseModel
+    noise: Noise
     rss: float
     n: int
     k: int
@@ -152,15 +152,15 @@ class ChannelProblem:
         terms: Sequence[Term],
         nl: dict[tuple[int, str], float],
         residual: list[np.ndarray] | None,
-        base: NoiseModel | None,
-    ) -> NoiseModel:
+        base: Noise | None,
+    ) -> Noise:
         raise NotImplementedError
 
     def fixed(self) -> tuple[np.ndarray, np.ndarray]:
         """(nominal fixed parameters, their covariance); empty if none."""
         return np.zeros(0), np.zeros((0, 0))
 
-    def noise_params(self, noise: NoiseModel) -> int:
+    def noise_params(self, noise: Noise) -> int:
         return noise.order
 
     def diagnose(self, fit: ChannelFit) -> Diagnosis:
@@ -190,16 +190,10 @@ def _split(terms: Sequence[Term]) -> tuple[list[tuple[int, Param]], list[tuple[i
     return lin, nl
 
 
-def _whiten_all(noise: NoiseModel, segs: Sequence[np.ndarray]) -> list[np.ndarray]:
-    if hasattr(noise, "whiten_all"):  # one noise model per group of runs
-        return noise.whiten_all(segs)
-    return [noise.whiten(s) for s in segs]
-
-
 def fit_channel(
     problem: ChannelProblem,
     terms: Sequence[Term],
-    noise: NoiseModel | None = None,
+    noise: Noise | None = None,
     start: dict[tuple[int, str], float] | None = None,
     propagate_fixed: bool = True,
 ) -> ChannelFit:
@@ -218,14 +212,14 @@ def fit_channel(
     noise_dep = any(t.noise for t in terms)
     start = start or {}
 
-    def get_noise(nlv: dict, resid: list[np.ndarray] | None) -> NoiseModel:
+    def get_noise(nlv: dict, resid: list[np.ndarray] | None) -> Noise:
         if noise is not None and not noise_dep:
             return noise
         return problem.noise(terms, nlv, resid, noise)
 
-    fixed_noise: list[NoiseModel | None] = [None if noise_dep else get_noise({}, None)]
+    fixed_noise: list[Noise | None] = [None if noise_dep else get_noise({}, None)]
 
-    def solve(x_nl: np.ndarray, fixed: np.ndarray | None = None, nz: NoiseModel | None = None):
+    def solve(x_nl: np.ndarray, fixed: np.ndarray | None = None, nz: Noise | None = None):
         nlv = dict(zip(nl_keys, map(float, x_nl), strict=True))
         y0, X = problem.design(terms, nlv, fixed)
         nzm = nz or fixed_noise[0] or get_noise(nlv, None)
@@ -235,9 +229,9 @@ def fit_channel(
         if bad:  # a trial point where the model diverges: a large, finite residual
             y0 = [np.full_like(a, 1e3 * (np.std(a) + 1.0)) for a in y]
             X = [np.zeros_like(a) for a in X]
-        rw = np.concatenate(_whiten_all(nzm, [a - b for a, b in zip(y, y0, strict=True)]))
+        rw = np.concatenate(nzm.whiten_all([a - b for a, b in zip(y, y0, strict=True)]))
         if lin:
-            Xw = np.vstack(_whiten_all(nzm, X))
+            Xw = np.vstack(nzm.whiten_all(X))
             with np.errstate(over="ignore", invalid="ignore"):
                 beta = lsq(Xw, rw)
             if not np.all(np.isfinite(beta)):
@@ -379,7 +373,7 @@ def fit_channel(
         cov_hac=cov_h,
         prediction=pred,
         residual=resid,
-        white=_whiten_all(nzm, resid),
+        white=nzm.whiten_all(resid),
         noise=nzm,
         rss=rss,
         n=n,
@@ -403,7 +397,7 @@ def _resid_fixed_beta(
     y0, X = problem.design(terms, nlv, fixed)
     if noise_fn is not None:
         nzm = noise_fn(nlv)
-    return np.concatenate(_whiten_all(nzm, _residuals(y, y0, X, beta)))
+    return np.concatenate(nzm.whiten_all(_residuals(y, y0, X, beta)))
 
 
 # ----------------------------------------------------------------------------- diagnosis

@@ -9,11 +9,48 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from scipy import signal, stats
 
 Segments = Sequence[np.ndarray]
+
+
+class Noise(Protocol):
+    """A channel's noise model as the fit uses it: one AR model (:class:`NoiseModel`) or one
+    per group of runs (``loads.GroupedNoise``, one per speed)."""
+
+    @property
+    def order(self) -> int:
+        """AR coefficients counted in the BIC."""
+        ...
+
+    @property
+    def lag(self) -> int:
+        """Samples dropped at the start of every whitened segment."""
+        ...
+
+    @property
+    def sigma(self) -> float:
+        """Innovation standard deviation (channel units)."""
+        ...
+
+    def whiten(self, x: np.ndarray) -> np.ndarray:
+        """Whitened copy of one segment, (n,) or (n, k)."""
+        ...
+
+    def whiten_all(self, segs: Segments) -> list[np.ndarray]:
+        """Whitened copies of the segments of every run, in run order."""
+        ...
+
+    def psd(self, f_hz: np.ndarray) -> np.ndarray:
+        """One-sided PSD of the model, units^2/Hz."""
+        ...
+
+    def describe(self) -> dict:
+        """The report's ``noise`` entry."""
+        ...
 
 
 # ----------------------------------------------------------------------------- AR noise model
@@ -52,6 +89,10 @@ class NoiseModel:
         if self.den.size > 1:
             return signal.lfilter(self.w, self.den, x, axis=0)[self.lag :]
         return fir_valid(self.w, x)
+
+    def whiten_all(self, segs: Segments) -> list[np.ndarray]:
+        """:meth:`whiten` of every segment (one model for all runs)."""
+        return [self.whiten(s) for s in segs]
 
     def psd(self, f_hz: np.ndarray) -> np.ndarray:
         """One-sided PSD of the noise model, units^2/Hz."""
