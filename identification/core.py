@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from scipy import optimize, stats
 
-from .stats import NoiseModel, gram_pinv, hac_cov, lsq
+from .stats import Noise, gram_pinv, hac_cov, lsq
 
 Z95 = float(stats.norm.ppf(0.975))
 ALPHA = 0.01  # level of every residual test (Holm-corrected per channel)
@@ -89,7 +89,7 @@ class ChannelFit:
     prediction: list[np.ndarray]
     residual: list[np.ndarray]
     white: list[np.ndarray]
-    noise: NoiseModel
+    noise: Noise
     rss: float
     n: int
     k: int
@@ -152,16 +152,34 @@ class ChannelProblem:
         terms: Sequence[Term],
         nl: dict[tuple[int, str], float],
         residual: list[np.ndarray] | None,
-        base: NoiseModel | None,
-    ) -> NoiseModel:
+        base: Noise | None,
+    ) -> Noise:
         raise NotImplementedError
 
     def fixed(self) -> tuple[np.ndarray, np.ndarray]:
         """(nominal fixed parameters, their covariance); empty if none."""
         return np.zeros(0), np.zeros((0, 0))
 
-    def noise_params(self, noise: NoiseModel) -> int:
+    def noise_params(self, noise: Noise) -> int:
         return noise.order
+
+    def diagnose(self, fit: ChannelFit) -> Diagnosis:
+        """Residual tests of ``fit`` (one Holm family per channel at ``ALPHA``)."""
+        raise NotImplementedError
+
+    def candidates(self, fit: ChannelFit, diagnosis: Diagnosis) -> list[Term]:
+        """Effect terms (not yet in ``fit``) that could explain what ``diagnosis`` found."""
+        raise NotImplementedError
+
+    def plausible(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
+        """(sign and size of term ``ti`` plausible, why not)."""
+        raise NotImplementedError
+
+    def identifiability(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
+        """Model-specific identifiability of term ``ti`` beyond the design rank that
+        :func:`fit_channel` checks (e.g. confounders the model does not hold): (ok, why not).
+        Default: nothing beyond the rank."""
+        return True, ""
 
 
 def _split(terms: Sequence[Term]) -> tuple[list[tuple[int, Param]], list[tuple[int, Param]]]:
@@ -172,16 +190,10 @@ def _split(terms: Sequence[Term]) -> tuple[list[tuple[int, Param]], list[tuple[i
     return lin, nl
 
 
-def _whiten_all(noise: NoiseModel, segs: Sequence[np.ndarray]) -> list[np.ndarray]:
-    if hasattr(noise, "whiten_all"):  # one noise model per group of runs
-        return noise.whiten_all(segs)
-    return [noise.whiten(s) for s in segs]
-
-
 def fit_channel(
     problem: ChannelProblem,
     terms: Sequence[Term],
-    noise: NoiseModel | None = None,
+    noise: Noise | None = None,
     start: dict[tuple[int, str], float] | None = None,
     propagate_fixed: bool = True,
 ) -> ChannelFit:
@@ -200,14 +212,14 @@ def fit_channel(
     noise_dep = any(t.noise for t in terms)
     start = start or {}
 
-    def get_noise(nlv: dict, resid: list[np.ndarray] | None) -> NoiseModel:
+    def get_noise(nlv: dict, resid: list[np.ndarray] | None) -> Noise:
         if noise is not None and not noise_dep:
             return noise
         return problem.noise(terms, nlv, resid, noise)
 
-    fixed_noise: list[NoiseModel | None] = [None if noise_dep else get_noise({}, None)]
+    fixed_noise: list[Noise | None] = [None if noise_dep else get_noise({}, None)]
 
-    def solve(x_nl: np.ndarray, fixed: np.ndarray | None = None, nz: NoiseModel | None = None):
+    def solve(x_nl: np.ndarray, fixed: np.ndarray | None = None, nz: Noise | None = None):
         nlv = dict(zip(nl_keys, map(float, x_nl), strict=True))
         y0, X = problem.design(terms, nlv, fixed)
         nzm = nz or fixed_noise[0] or get_noise(nlv, None)
@@ -217,9 +229,9 @@ def fit_channel(
         if bad:  # a trial point where the model diverges: a large, finite residual
             y0 = [np.full_like(a, 1e3 * (np.std(a) + 1.0)) for a in y]
             X = [np.zeros_like(a) for a in X]
-        rw = np.concatenate(_whiten_all(nzm, [a - b for a, b in zip(y, y0, strict=True)]))
+        rw = np.concatenate(nzm.whiten_all([a - b for a, b in zip(y, y0, strict=True)]))
         if lin:
-            Xw = np.vstack(_whiten_all(nzm, X))
+            Xw = np.vstack(nzm.whiten_all(X))
             with np.errstate(over="ignore", invalid="ignore"):
                 beta = lsq(Xw, rw)
             if not np.all(np.isfinite(beta)):
@@ -361,7 +373,7 @@ def fit_channel(
         cov_hac=cov_h,
         prediction=pred,
         residual=resid,
-        white=_whiten_all(nzm, resid),
+        white=nzm.whiten_all(resid),
         noise=nzm,
         rss=rss,
         n=n,
@@ -385,7 +397,7 @@ def _resid_fixed_beta(
     y0, X = problem.design(terms, nlv, fixed)
     if noise_fn is not None:
         nzm = noise_fn(nlv)
-    return np.concatenate(_whiten_all(nzm, _residuals(y, y0, X, beta)))
+    return np.concatenate(nzm.whiten_all(_residuals(y, y0, X, beta)))
 
 
 # ----------------------------------------------------------------------------- diagnosis
@@ -464,7 +476,11 @@ Judge = Callable[[ChannelProblem, ChannelFit, ChannelFit, int], tuple[bool, str]
 
 
 def judge_candidate(
-    problem: Any, cur: ChannelFit, cand: ChannelFit, ti: int, dbic_max: float = DBIC_MAX
+    problem: ChannelProblem,
+    cur: ChannelFit,
+    cand: ChannelFit,
+    ti: int,
+    dbic_max: float = DBIC_MAX,
 ) -> tuple[bool, float, str]:
     """The acceptance rule: delta-BIC < ``dbic_max``, the primary parameter identifiable and
     its 95 % interval excluding the null value, and the problem's plausibility check."""
@@ -473,10 +489,9 @@ def judge_candidate(
     if not all(cand.identifiable.get((ti, p.name), True) for p in term.params):
         bad = [p.name for p in term.params if not cand.identifiable.get((ti, p.name), True)]
         return False, dbic, f"not identifiable: {', '.join(bad)} (design rank-deficient)"
-    if hasattr(problem, "identifiability"):
-        ok, why = problem.identifiability(cand, ti)
-        if not ok:
-            return False, dbic, f"not identifiable: {why}"
+    ok, why = problem.identifiability(cand, ti)
+    if not ok:
+        return False, dbic, f"not identifiable: {why}"
     if not dbic < dbic_max:
         return False, dbic, f"delta-BIC {dbic:.1f} not below {dbic_max:g}"
     if term.primary is not None:
@@ -534,15 +549,15 @@ def gram_pinv_small(C: np.ndarray) -> np.ndarray:
 
 
 def close_loop(
-    problems: Sequence[Any],
+    problems: Sequence[ChannelProblem],
     max_steps: int = 8,
     dbic_max: float = DBIC_MAX,
     log: Callable[[str], None] | None = None,
 ) -> LoopResult:
     """Fit the base of every channel, then repeatedly try the candidates the diagnosis calls
     for and apply the single best accepted one, until every residual is white or nothing is
-    accepted. Problems need ``diagnose(fit)``, ``candidates(fit, diag)`` and
-    ``plausible(fit, term_index)`` besides the :class:`ChannelProblem` interface."""
+    accepted (the problems' ``diagnose``, ``candidates`` and ``plausible``, see
+    :class:`ChannelProblem`)."""
     fits: dict[str, ChannelFit] = {}
     diags: dict[str, Diagnosis] = {}
     by_ch = {p.channel: p for p in problems}

@@ -19,7 +19,7 @@ effect adds a delay, lag or resonance). Static runs use the measured inputs.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -28,8 +28,36 @@ import numpy as np
 from aerohandling.aero_models.transient import TransientAeroModel, TransientAeroParams
 from aerohandling.measurements.bundle import Bundle, BundleError
 
-from .core import ALPHA, ChannelFit, ChannelProblem, Diagnosis, Finding, Param, Term
-from .effects import effects_for
+from .core import (
+    ALPHA,
+    ChannelFit,
+    ChannelProblem,
+    Diagnosis,
+    Finding,
+    LoopResult,
+    Param,
+    Step,
+    Term,
+    close_loop,
+)
+from .effects import (
+    NOISE_SHAPE,
+    band_term,
+    coupling_term,
+    drift_column,
+    drift_term,
+    effects_for,
+    joint_wald_p,
+    line_search,
+    narrow_line,
+    noise_factors,
+    periodic_column,
+    periodic_report,
+    periodic_term,
+    resonance_term,
+    resonant,
+)
+from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
     ccf_test,
@@ -281,7 +309,6 @@ def chain_response(terms: Sequence[Term], nl: dict, s: np.ndarray) -> np.ndarray
 
 
 CHAIN = ("time_delay", "first_order_lag", "sensor_resonance")
-EXT_NOISE = ("coloured_disturbance", "sensor_resonance")
 P_BASE = 6  # AR order cap of the (smooth) noise model
 PEAK_RATIO = 1.5  # a PSD peak must also be this many times its background
 ROW = {"CZ": 0, "CMY": 1}
@@ -457,15 +484,12 @@ class ForcedChannel(ChannelProblem):
         """Design column built in the time domain (not passed through the chain)."""
         eff = t.effect
         if eff == "drift":
-            return run.t - run.t.mean()
+            return drift_column(run.t)
         if eff == "nonlinear_stiffness":
             q = run.input_series[t.target.split(":")[0]]
             return q**2 if pname == "k2" else q**3
         if eff == "periodic_disturbance":
-            if int(pname.split("_")[1]) != ri:
-                return np.zeros(run.n)
-            w = 2 * np.pi * t.get("f_hz")
-            return np.cos(w * run.t) if pname.startswith("a_") else np.sin(w * run.t)
+            return periodic_column(run.t, t, pname, ri)
         if eff == "offset":
             return np.zeros(run.n) if run.static else np.ones(run.n)
         if run.static:
@@ -479,14 +503,7 @@ class ForcedChannel(ChannelProblem):
         periodic = tuple(
             round(t.get("f_hz"), 6) for t in terms if t.effect == "periodic_disturbance"
         )
-        factors = []
-        for i, t in enumerate(terms):
-            if t.effect == "sensor_resonance":
-                factors.append(("resonance", nl[(i, "fn_hz")], nl[(i, "zeta")], 0.0))
-            elif t.effect == "coloured_disturbance":
-                z = nl[(i, "zeta")]
-                factors.append(("band", nl[(i, "fn_hz")], z, min(0.999, z * nl[(i, "ratio")])))
-        return self._noise(periodic, tuple(factors))
+        return self._noise(periodic, tuple(noise_factors(terms, nl)))
 
     def _noise(self, periodic: tuple, factors: tuple) -> NoiseModel:
         key = (
@@ -736,66 +753,43 @@ class ForcedChannel(ChannelProblem):
             par = Param("tau_s", taus[min(1, len(taus) - 1)], 0.0, 0.05, False, taus, "s")
             return [Term(effect, ch, "", (par,), primary="tau_s")]
         if effect == "sensor_resonance":
-            if have_eff & set(EXT_NOISE) or fn_lo >= fn_hi:
+            if have_eff & set(NOISE_SHAPE) or fn_lo >= fn_hi:
                 return []
             hints = [f for f in peak_f + self.resonance_hints(fit) if fn_lo < f < fn_hi]
             grid = tuple(dict.fromkeys(round(f, 2) for f in hints)) or tuple(
                 f for f in (20.0, 40.0, 80.0, 150.0) if fn_lo < f < fn_hi
             )
-            return [self._resonance(grid[:3], fn_lo, fn_hi)] if grid else []
+            # a balance / mount mode: above the forcing, damping up to 0.7
+            return (
+                [resonance_term(ch, grid[:3], (fn_lo, fn_hi), (0.005, 0.7), (0.03, 0.12))]
+                if grid
+                else []
+            )
         if effect == "coupling":
             if all(self.other in r.Y for r in d.dynamic_runs):
-                return [Term(effect, ch, self.other, (Param("kappa", 0.0),), primary="kappa")]
+                return [coupling_term(ch, self.other)]
             return []
         if effect == "offset":
             return [Term(effect, ch, "", (Param("offset", 0.0),), primary="offset")]
         if effect == "drift":
-            return [Term(effect, ch, "", (Param("rate_per_s", 0.0),), primary="rate_per_s")]
+            return [drift_term(ch)]
         if effect == "periodic_disturbance":
-            if "periodic_disturbance" in have_eff:
+            line = None if "periodic_disturbance" in have_eff else narrow_line(peaks)
+            if line is None:
                 return []
-            for pk in peaks:
-                if dict(pk.extra).get("width_hz", 0.0) <= 3.0 * dict(pk.extra).get("df", 1.0):
-                    f0 = self._line_search(fit, pk.frequency_hz, dict(pk.extra).get("df", 1.0))
-                    # the frequency is searched (fine grid, see _line_search) and then held:
-                    # one parameter more in the BIC, the amplitudes are linear
-                    params = [Param(f"a_{ri}", 0.0) for ri in range(len(d.runs))]
-                    params += [Param(f"b_{ri}", 0.0) for ri in range(len(d.runs))]
-                    info = (("f_hz", f0), ("extra_k", 1))
-                    return [
-                        Term(
-                            effect,
-                            ch,
-                            f"{f0:.2f}Hz",
-                            tuple(params),
-                            primary=None,
-                            noise=True,
-                            info=info,
-                        )
-                    ]
-            return []
+            # the frequency is searched (fine grid, see _line_search) and then held; the
+            # noise model is fitted with the line removed, so the term is a noise term
+            f0 = self._line_search(fit, *line)
+            return [periodic_term(ch, f0, len(d.runs), noise=True)]
         if effect == "coloured_disturbance":
             # a noise-shape candidate only once the input-driven structure is explained: a
             # band factor in the noise model can soak up a deterministic misfit
-            if have_eff & set(EXT_NOISE) or any(f.family == "forcing" for f in diag.findings):
+            if have_eff & set(NOISE_SHAPE) or any(f.family == "forcing" for f in diag.findings):
                 return []
             hints = [f for f in peak_f + self.resonance_hints(fit) if 0.5 < f < 0.45 * self.fs]
             grid = tuple(dict.fromkeys(round(f, 2) for f in hints))[:2] or (10.0, 30.0, 60.0)
-            return [
-                Term(
-                    effect,
-                    ch,
-                    "",
-                    (
-                        Param("fn_hz", grid[0], 0.5, 0.45 * self.fs, False, grid, "Hz"),
-                        Param("zeta", 0.1, 0.005, 0.5, False, (0.03, 0.1)),
-                        Param("ratio", 3.0, 1.0, 40.0, False, (2.0, 5.0)),
-                    ),
-                    primary="ratio",
-                    null=1.0,
-                    noise=True,
-                )
-            ]
+            centre = Param("fn_hz", grid[0], 0.5, 0.45 * self.fs, False, grid, "Hz")
+            return [band_term(ch, centre, (0.03, 0.1))]
         return []
 
     def resonance_hints(self, fit: ChannelFit) -> list[float]:
@@ -816,44 +810,13 @@ class ForcedChannel(ChannelProblem):
         return out
 
     def _line_search(self, fit: ChannelFit, f0: float, df: float) -> float:
-        """Frequency in f0 +- df of the sinusoid (free amplitude and phase per run) that
-        explains most of the model-free residual, on a grid a tenth of the finest run's
-        resolution."""
-        d = self.data
+        """:func:`~.effects.line_search` on the model-free residual (each run without its
+        constant, trend and forcing harmonics: the forcing must not pull the line)."""
         pe = []
-        for run, e in zip(d.runs, fit.residual, strict=True):
+        for run, e in zip(self.data.runs, fit.residual, strict=True):
             B, M = run.pure_projector
-            pe.append((run, e - B @ (M @ e)))
-        step = 0.1 / max(r.t[-1] for r in d.runs)
-        grid = np.arange(max(0.2, f0 - df), f0 + df + step, step)
-        best = (-1.0, f0)
-        for f in grid:
-            tot = 0.0
-            for run, e in pe:
-                w = 2 * np.pi * f * run.t
-                c, sn = np.cos(w), np.sin(w)
-                G = np.array([[c @ c, c @ sn], [c @ sn, sn @ sn]])
-                b = np.array([c @ e, sn @ e])
-                try:
-                    tot += float(b @ np.linalg.solve(G, b))
-                except np.linalg.LinAlgError:
-                    continue
-            if tot > best[0]:
-                best = (tot, float(f))
-        return best[1]
-
-    def _resonance(self, grid_f, lo, hi) -> Term:
-        return Term(
-            "sensor_resonance",
-            self.channel,
-            "",
-            (
-                Param("fn_hz", grid_f[0], lo, hi, False, tuple(grid_f), "Hz"),
-                Param("zeta", 0.05, 0.005, 0.7, False, (0.03, 0.12)),
-            ),
-            primary=None,
-            noise=True,
-        )
+            pe.append((run.t, e - B @ (M @ e)))
+        return line_search(pe, f0, df)
 
     def identifiability(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
         """Beyond the rank of the fitted design: a term must also be distinguishable from
@@ -901,7 +864,7 @@ class ForcedChannel(ChannelProblem):
             lo, hi = fit.ci95(ti, "fn_hz")
             if not hi < 0.5 * self.fs:
                 return False, "resonance frequency not bounded below Nyquist"
-            if fit.ci95(ti, "zeta")[1] >= 0.7:
+            if not resonant(fit, ti):
                 return False, "damping not distinctly resonant"
         elif t.effect == "coloured_disturbance":
             lo, hi = fit.ci95(ti, "fn_hz")
@@ -928,8 +891,7 @@ class ForcedChannel(ChannelProblem):
             if abs(v["offset"]) > 0.2:
                 return False, "offset beyond 0.2"
         elif t.effect == "periodic_disturbance":
-            idx = [fit.names.index((ti, n)) for n in v]
-            p = wald_p(fit.theta[idx], fit.cov[np.ix_(idx, idx)])
+            p = joint_wald_p(fit, ti)
             if not p < ALPHA:
                 return False, f"joint Wald p = {p:.3g} of the amplitudes"
         return True, ""
@@ -968,7 +930,8 @@ def phase_average(run: FORun, y: np.ndarray, bins: int = 48) -> tuple[np.ndarray
 
 
 class ForcedSession:
-    """Forced-oscillation identification: data, channel problems and what the report needs."""
+    """Forced-oscillation identification: data, channel problems and what the report needs
+    (a :class:`~.protocols.Session`)."""
 
     kind = "forced_oscillation"
 
@@ -979,8 +942,12 @@ class ForcedSession:
         self.problems = make_problems(self.data, model)
         self.channels = [p.channel for p in self.problems]
 
+    def run_loop(self, max_steps: int, log: Log = None) -> LoopResult:
+        """The loop over CZ and CMY together (the best candidate of either is applied)."""
+        return close_loop(self.problems, max_steps=max_steps, log=log)
+
     # -- error measures -------------------------------------------------------------------
-    def nrmse(self, fits: dict[str, ChannelFit]) -> dict[str, float]:
+    def nrmse(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
         """NRMSE per channel over all dynamic runs (the static runs are the static fit)."""
         idx = motion_runs(self.data)
         out = {}
@@ -990,7 +957,7 @@ class ForcedSession:
             out[p.channel] = nrmse([y[i] for i in idx], [f.prediction[i] for i in idx])
         return out
 
-    def nrmse_groups(self, fits: dict[str, ChannelFit]) -> dict[str, float]:
+    def nrmse_groups(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
         out = {}
         for p in self.problems:
             y = p.observations()
@@ -1005,6 +972,8 @@ class ForcedSession:
 
     # -- parameters -----------------------------------------------------------------------
     def static_parameters(self) -> dict:
+        """Static fits with 95 % intervals: per channel mean, dC/d(z/L), dC/dtheta (1/rad);
+        CX mean."""
         d = self.data
         out = {}
         names = ("mean", "dC_dzL", "dC_dtheta")
@@ -1019,14 +988,11 @@ class ForcedSession:
         out["CX"] = {"mean": {"value": d.CX, "ci95": [d.CX - 1.96 * s, d.CX + 1.96 * s]}}
         return out
 
-    def report_term(self, fit: ChannelFit, ti: int) -> tuple[dict, dict]:
+    def report_term(self, fit: ChannelFit, ti: int) -> tuple[ParamValues, ParamIntervals]:
         t = fit.terms[ti]
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
-            idx_a = [fit.names.index((ti, n)) for n in vals if n.startswith("a_")]
-            idx_b = [fit.names.index((ti, n)) for n in vals if n.startswith("b_")]
-            amp = np.sqrt(fit.theta[idx_a] ** 2 + fit.theta[idx_b] ** 2)
-            return {"f_hz": t.get("f_hz"), "amplitude": float(np.sqrt(np.mean(amp**2)))}, {}
+            return periodic_report(fit, ti), {}
         return vals, {n: list(fit.ci95(ti, n)) for n in vals}
 
     # -- evidence -------------------------------------------------------------------------
@@ -1089,7 +1055,7 @@ class ForcedSession:
             f"collapses better on {better} across speeds {self.data.speeds} (RSS ratio {ratio:.2g})"
         )
 
-    def evidence(self, step) -> str:
+    def evidence(self, step: Step) -> str:
         t = step.term
         dg = step.diag_before
         fam: dict[str, list] = {}
@@ -1142,7 +1108,7 @@ class ForcedSession:
                 bits.append("; ".join(f.description for f in fam[key][:3]))
         return "; ".join(bits)
 
-    def free_fit(self) -> dict:
+    def free_fit_reference(self) -> dict:
         """Reference only: the QUM heave row refitted freely (Cbar, stiffness and damping) to
         the heave runs. It reaches a lower NRMSE than the predictive QUM by biasing the
         coefficients: what the seed's predictive structure avoids."""
@@ -1170,7 +1136,7 @@ class ForcedSession:
             }
         return out
 
-    def notes(self, result) -> list[str]:
+    def notes(self, result: LoopResult) -> list[str]:
         d = self.data
         notes = []
         if d.V is None or d.IV is None:
@@ -1197,6 +1163,12 @@ class ForcedSession:
                     )
         return notes
 
+    def figures(self, result: LoopResult) -> list[Figure]:
+        return _fig_forced(self, result)
+
+    def extra_sections(self, result: LoopResult) -> dict:
+        return {}
+
 
 def _runs_for_figures(data: ForcedOscillationData, motion: str, n: int = 3) -> list[int]:
     idx = motion_runs(data, motion)
@@ -1206,7 +1178,7 @@ def _runs_for_figures(data: ForcedOscillationData, motion: str, n: int = 3) -> l
     return [idx[i] for i in sorted(set(pick))]
 
 
-def _fig_forced(session: ForcedSession, result) -> list[tuple[str, str, str]]:
+def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -1343,6 +1315,3 @@ def _fig_forced(session: ForcedSession, result) -> list[tuple[str, str, str]]:
             ax.legend(fontsize=7)
     figs.append(("Lissajous curves", fig_png(fig), "Phase-averaged over all cycles of each run."))
     return figs
-
-
-ForcedSession.figures = _fig_forced  # type: ignore[attr-defined]
