@@ -5,7 +5,7 @@ Run from the repository root::
     .venv/bin/python benchmarks/bench_identification.py            # full: 320 trials
     .venv/bin/python benchmarks/bench_identification.py --quick    # 1 condition per effect
 
-Design (see evaluation/identification/bench.py): 12 injected effects, each over the half
+Design (see identification/bench.py): 12 injected effects, each over the half
 fraction of 2 sizes x {white, coloured} noise x noise level {1, 2} (x the example's noise) x
 {one speed, three speeds}: 8 conditions, 96 trials; plus 96 trials with nothing injected
 (12 per noise/level/speed condition) for the false-positive rate: 192 trials, a few minutes

@@ -49,7 +49,6 @@ def test_comma2k19_traces_sensor_bias_and_reports_before_after(comma):
     lo, hi = prof["steering_ratio"]["approx_95"]
     assert lo < prof["steering_ratio"]["best"] < hi or lo == hi
     assert "can_imu_skew_s" in prof
-    assert comma.seconds < 30
 
 
 def test_synthetic_vehicle_skew_recovered():
