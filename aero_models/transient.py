@@ -34,6 +34,8 @@ from typing import Literal
 
 import numpy as np
 
+from aerohandling.aero_models.coefficients import load_scales
+
 Kind = Literal["qum", "fum"]
 Level = Literal["A", "B", "C", "D"]
 KINDS: tuple[str, ...] = ("qum", "fum")
@@ -302,7 +304,7 @@ def coupling_matrices(
     m = model.with_body(L=L, A=A, V=V, IV=IV)
     P = m.params
     G0, G1, G2 = m.coefficients()
-    qA = 0.5 * rho * U**2 * P.A
+    qA, _ = load_scales(U, rho, P.A, P.L)
     d_out = np.diag([1.0, P.L])  # [dCZ, dCMY] -> [F (N), M (N m)] per q A
     d_in = np.diag([1.0 / P.L, 1.0])  # [z, theta] -> [z/L, theta]
     tau = P.L / U
@@ -320,5 +322,5 @@ def coupling_matrices(
 def mean_loads(params: TransientAeroParams, U: float, rho: float) -> tuple[float, float]:
     """Mean aero inputs of the half-car: F_z = q A CZbar (N, up), M_y = q A L CMYbar (N m,
     nose up), q = rho U^2 / 2."""
-    qA = 0.5 * rho * U**2 * params.A
-    return qA * params.CZ_mean, qA * params.L * params.CMY_mean
+    qA, qAL = load_scales(U, rho, params.A, params.L)
+    return qA * params.CZ_mean, qAL * params.CMY_mean

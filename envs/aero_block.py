@@ -11,13 +11,19 @@ C = wake fluctuations of the configuration (mean + fluctuation,
   + quasi-steady lateral aero from the aero sideslip (vehicle motion, crosswind turbulence
     and gusts, with the admittance lag; ``aerohandling.aero_models.lateral``),
 then loads F = q A C, M = q A L C, and the rigid-body transfer to the CG
-M_cg = M_ref + (r_ref - r_cg) x F (``aerohandling.vehicle.loads_at_cg`` written out for speed).
+M_cg = M_ref + (r_ref - r_cg) x F (both from ``aerohandling.aero_models.coefficients``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from aerohandling.aero_models.coefficients import (
+    coefficients_to_cg_loads,
+    lateral_scales,
+    load_scales,
+    longitudinal_loads_about_cg,
+)
 from aerohandling.aero_models.fluctuation import WakeFluctuationGenerator
 from aerohandling.aero_models.lateral import LateralAero, load_lateral_config
 from aerohandling.aero_models.wind import CrosswindGust, DrydenTurbulence
@@ -47,14 +53,14 @@ class AeroLoads:
         self.U = cfg.speed
         self.dt = cfg.dt
         rho, A, L = a.air_density.value, a.frontal_area.value, a.length.value
-        self.qA = 0.5 * rho * self.U**2 * A
-        self.qAL = self.qA * L
+        qA, qAL = load_scales(self.U, rho, A, L)
+        self.scales = lateral_scales(self.U, rho, A, L)  # [Fy, Mz, Mx] per unit coefficient
         self.rx, self.rz = a.ref_point_x.value, a.ref_point_z.value
         # mean drag, lift and pitching moment (nose up) at the reference point -> CG
-        fx = -self.qA * a.drag_coefficient.value
-        fz = self.qA * a.lift_coefficient.value
-        my_iso = -self.qAL * a.pitch_coefficient.value  # ISO pitch is nose down
-        my_iso_cg = my_iso + self.rz * fx - self.rx * fz
+        fx = -qA * a.drag_coefficient.value
+        fz = qA * a.lift_coefficient.value
+        my_iso = -qAL * a.pitch_coefficient.value  # ISO pitch is nose down
+        my_iso_cg = longitudinal_loads_about_cg([fx, fz, my_iso], self.rx, self.rz)[2]
         self.mean_vertical = np.array([fz, -my_iso_cg])  # plant: F_z up, M_y nose up
 
         zeros = [0] * n
@@ -122,9 +128,4 @@ class AeroLoads:
                 wx = cp * w[:, 0] + sp * w[:, 1]
                 wy = -sp * w[:, 0] + cp * w[:, 1]
             c += self.lateral.step(x[:, pl.VY], x[:, pl.R], wy, self.dt, wind_longitudinal=wx)
-        out = self.loads_cg
-        fy = self.qA * c[:, 0]
-        out[:, 0] = fy
-        out[:, 1] = self.qAL * c[:, 1] + self.rx * fy  # Mz_cg = Mz + rx Fy
-        out[:, 2] = self.qAL * c[:, 2] - self.rz * fy  # Mx_cg = Mx - rz Fy
-        return out[:, :3]
+        return coefficients_to_cg_loads(c, self.scales, self.rx, self.rz, self.loads_cg[:, :3])

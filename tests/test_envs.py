@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import aerohandling.envs  # noqa: F401  (registers aerohandling/LaneKeep-v0)
+from aerohandling.aero_models.coefficients import coefficients_to_loads, loads_about_cg
 from aerohandling.envs.lane_keep import LaneKeepEnv
 from aerohandling.envs.sb3 import SB3VecEnv
 from aerohandling.envs.scenarios import SCENARIOS
@@ -162,6 +163,20 @@ def test_scenarios_run(scenario):
         if term:
             break
     assert info["state"].shape == (pl.N_X,) and info["aero_loads"].shape == (5,)
+
+
+def test_aero_loads_are_the_coefficient_loads_moved_to_the_cg():
+    env = LaneKeepEnv(turbulence_intensity=0.05, privileged_info=True)
+    _, info = env.reset(seed=2)
+    a = info["vehicle_params"].aero
+    for _ in range(20):
+        *_, info = env.step(np.array([0.1], np.float32))
+    loads = coefficients_to_loads(
+        info["aero_coefficients"], env.config.speed, a.air_density.value,
+        a.frontal_area.value, a.length.value,
+    )  # fmt: skip
+    expect = loads_about_cg(loads, a.ref_point_x.value, a.ref_point_z.value)
+    assert np.any(expect != 0.0) and np.array_equal(info["aero_loads"][:3], expect)
 
 
 def test_weave_scenario_steers_itself():

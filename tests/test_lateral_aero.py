@@ -7,11 +7,15 @@ import pytest
 
 from aerohandling.aero_models import fluctuation as fl
 from aerohandling.aero_models.coefficients import (
+    coefficients_to_cg_loads,
     coefficients_to_loads,
     dynamic_pressure,
     frequency,
+    lateral_scales,
+    load_scales,
     loads_about_cg,
     loads_to_coefficients,
+    longitudinal_loads_about_cg,
     strouhal,
 )
 from aerohandling.aero_models.lateral import (
@@ -135,3 +139,48 @@ def test_loads_about_cg():
     assert cg[0] == 100.0
     assert cg[1] == pytest.approx(-26.0)  # behind the CG, pushed left: nose right
     assert cg[2] == pytest.approx(55.0)  # below the CG, pushed left: top tilts right
+
+
+def test_transfer_to_cg_is_the_cross_product():
+    # M_cg = M_ref + r x F with r = (x_ref, 0, z_ref): the lateral and longitudinal halves
+    F = np.array([-300.0, 120.0, 50.0])  # Fx, Fy, Fz
+    M = np.array([10.0, -20.0, 30.0])  # Mx, My, Mz
+    r = np.array([-0.26, 0.0, -0.55])
+    lat = loads_about_cg([F[1], M[2], M[0]], r[0], r[2])  # [Fy, Mz, Mx]
+    lon = longitudinal_loads_about_cg([F[0], F[2], M[1]], r[0], r[2])  # [Fx, Fz, My]
+    assert lat[0] == F[1] and lon[0] == F[0] and lon[1] == F[2]
+    m_cg = [lat[2], lon[2], lat[1]]
+    assert m_cg == pytest.approx(M + np.cross(r, F))
+    # Mx += ry Fz - rz Fy; My += rz Fx - rx Fz; Mz += rx Fy - ry Fx
+    assert m_cg == pytest.approx([10 + 0.55 * 120, -20 + 0.55 * 300 + 0.26 * 50, 30 - 0.26 * 120])
+    # batched: (N, 3) rows transfer independently
+    rows = np.array([[F[1], M[2], M[0]], [-F[1], 0.0, 0.0]])
+    assert np.array_equal(loads_about_cg(rows, r[0], r[2])[0], lat)
+
+
+def test_dynamic_pressure_and_scales_keep_the_environment_arithmetic():
+    rho, A, L = 1.2, 2.126, 4.226
+    for u in (U, 33.333333333333336, 27.7):
+        q = 0.5 * rho * u**2  # a number: the float power, as the environment computes it
+        assert dynamic_pressure(u, rho) == q
+        assert load_scales(u, rho, A, L) == (q * A, q * A * L)
+        assert np.array_equal(lateral_scales(u, rho, A, L), [q * A, q * A * L, q * A * L])
+    speeds = np.array([20.0, U, 41.1])
+    assert np.array_equal(dynamic_pressure(speeds, rho), 0.5 * rho * np.square(speeds))
+    assert lateral_scales(speeds, rho, A, L).shape == (3, 3)
+
+
+def test_streaming_cg_loads_equal_the_two_steps_bit_for_bit():
+    rng = np.random.default_rng(3)
+    C = rng.normal(size=(5, 3))
+    rho, A, L, x_ref, z_ref = 1.2, 2.126, 4.226, -0.26, -0.55
+    ref = loads_about_cg(coefficients_to_loads(C, U, rho, A, L), x_ref, z_ref)
+    buf = np.full((5, 5), 7.0)  # the environment's (N, 5) loads, written in columns 0-2
+    got = coefficients_to_cg_loads(C, lateral_scales(U, rho, A, L), x_ref, z_ref, buf[:, :3])
+    assert np.shares_memory(got, buf) and np.array_equal(got, ref)
+    assert np.all(buf[:, 3:] == 7.0)
+    loads = coefficients_to_loads(C, U, rho, A, L)
+    same = loads_about_cg(loads, x_ref, z_ref, out=loads)  # in place
+    assert same is loads and np.array_equal(same, ref)
+    out = np.empty((5, 3))
+    assert coefficients_to_loads(C, U, rho, A, L, out=out) is out

@@ -181,16 +181,6 @@ def test_magic_formula_slope_and_peak(vehicle):
     assert y[1, pl.O_FYF] < 1.0 * fz_axle and y[1, pl.O_FYF] > 0.85 * fz_axle
 
 
-def test_loads_transfer_to_cg_is_cross_product():
-    F = np.array([[-300.0, 120.0, 50.0]])
-    M = np.array([[10.0, -20.0, 30.0]])
-    r = np.array([-0.26, 0.0, -0.55])
-    f2, m2 = pl.loads_at_cg(F, M, r)
-    # Mx += ry Fz - rz Fy; My += rz Fx - rx Fz; Mz += rx Fy - ry Fx
-    assert m2[0] == pytest.approx([10 + 0.55 * 120, -20 + 0.55 * 300 + 0.26 * 50, 30 - 0.26 * 120])
-    assert np.array_equal(f2, F)
-
-
 def test_aero_lift_unloads_tyres(vehicle):
     """A steady lift force raises the body and reduces the axle loads by the lift shares."""
     plant = VehiclePlant(vehicle, 1, PlantOptions(tyre_model="linear"))

@@ -14,7 +14,6 @@ from .plant import (
     assist_gain,
     evaluate,
     linearize,
-    loads_at_cg,
     pack_parameters,
 )
 from .ride import HalfCar, RideAeroCoupling, two_mass_estimates
@@ -22,6 +21,6 @@ from .ride import HalfCar, RideAeroCoupling, two_mass_estimates
 __all__ = [
     "INPUTS", "N_U", "N_X", "N_Y", "OUTPUTS", "STATES", "HalfCar", "Mode", "PlantOptions",
     "RideAeroCoupling", "RideParamSet", "StateSpace", "VehicleParams", "VehiclePlant",
-    "assist_gain", "evaluate", "linearize", "load_ride", "load_vehicle", "loads_at_cg",
+    "assist_gain", "evaluate", "linearize", "load_ride", "load_vehicle",
     "pack_parameters", "two_mass_estimates",
 ]  # fmt: skip

@@ -41,8 +41,8 @@ Inputs::
     7 z_r0   road height under the rear axle, m
     8 kappa  lane curvature, 1/m (left +)
 
-Aero loads measured about an aero reference point are moved to the CG with
-:func:`loads_at_cg` (an explicit rigid-body transfer).
+The aero inputs are loads at the CG: the environments move them there from the aero
+reference point (``aerohandling.aero_models.coefficients.loads_about_cg``).
 """
 
 from __future__ import annotations
@@ -500,18 +500,6 @@ def linearize(
         A[:, WSW] = 0.0
         C[:, WSW] = 0.0
     return StateSpace(A, B, C, D, STATES, INPUTS, OUTPUTS)
-
-
-def loads_at_cg(
-    force: np.ndarray, moment: np.ndarray, ref_minus_cg: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Move loads (..., 3) [Fx, Fy, Fz] and [Mx, My, Mz] from a reference point to the CG.
-
-    ``ref_minus_cg`` is the reference point's position relative to the CG (m, ISO axes):
-    M_cg = M_ref + (r_ref - r_cg) x F. ISO pitching moment (My) is nose down positive.
-    """
-    f = np.asarray(force, float)
-    return f, np.asarray(moment, float) + np.cross(np.broadcast_to(ref_minus_cg, f.shape), f)
 
 
 @dataclass
