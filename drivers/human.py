@@ -39,10 +39,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
-from scipy.linalg import expm
 
 from aerohandling.core.config import ConfigError, Quantity, Section, config_path, load_config
 from aerohandling.envs.config import LaneKeepConfig
+from aerohandling.vehicle.linear import zoh
 
 DEFAULT_PREVIEW_DISTANCES: tuple[float, ...] = tuple(
     LaneKeepConfig.model_fields["preview_distances"].default
@@ -286,12 +286,12 @@ def neuromuscular_matrices(omega: float, zeta: float, dt: float) -> tuple[np.nda
     """Exact ZOH discretisation of [theta_c' = rho; theta'' = w^2 (theta_c - theta) - 2 z w theta']
     with the rate command rho as input: returns (Phi (3, 3), Gamma (3,)) on [theta_c, theta,
     theta'], so theta = w^2/(s^2 + 2 z w s + w^2) theta_c exactly at the samples."""
-    a = np.zeros((4, 4))
-    a[0, 3] = 1.0
+    a = np.zeros((3, 3))
     a[1, 2] = 1.0
     a[2, 0], a[2, 1], a[2, 2] = omega**2, -(omega**2), -2.0 * zeta * omega
-    m = expm(a * dt)
-    return m[:3, :3].copy(), m[:3, 3].copy()
+    b = np.array([[1.0], [0.0], [0.0]])
+    phi, gamma = zoh(a, b, dt)
+    return phi, gamma[:, 0]
 
 
 def _steps(value: float, dt: float, name: str, owner: str) -> int:

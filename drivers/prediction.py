@@ -18,8 +18,9 @@ over (non-equilibrium point, frozen roll moment, lift, road) is the affine term 
 With a first-order neuromuscular lag T the model input becomes the commanded rate and the
 applied rate is a state: omega_sw' = (u - omega_sw) / T.
 
-:class:`DiscreteModel` is the exact zero-order-hold discretisation (inputs held over the
-step); :class:`Condensed` eliminates the states over a horizon, X = Px x0 + Pu U + Pw W + pc.
+:class:`DiscreteModel` is the exact zero-order-hold discretisation
+(:func:`aerohandling.vehicle.linear.zoh`, inputs held over the step); :class:`Condensed`
+eliminates the states over a horizon, X = Px x0 + Pu U + Pw W + pc.
 """
 
 from __future__ import annotations
@@ -27,9 +28,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 from aerohandling.vehicle import plant as pl
+from aerohandling.vehicle.linear import zoh
 from aerohandling.vehicle.params import VehicleParams
 
 LATERAL_INDEX = (pl.VY, pl.R, pl.PHI, pl.P, pl.Y, pl.PSI, pl.AF, pl.AR, pl.TSW, pl.TP, pl.WP)
@@ -80,16 +81,10 @@ class LateralModel:
 
     def discretize(self, dt: float) -> DiscreteModel:
         """Exact ZOH discretisation (u, w and the affine term held over ``dt``)."""
-        n = self.n
-        G = np.hstack([self.B, self.E, self.c[:, None]])
-        big = np.zeros((n + G.shape[1], n + G.shape[1]))
-        big[:n, :n] = self.A
-        big[:n, n:] = G
-        e = expm(big * dt)
+        ad, gd = zoh(self.A, np.hstack([self.B, self.E, self.c[:, None]]), dt)
         return DiscreteModel(
-            e[:n, :n].copy(), e[:n, n : n + 1].copy(), e[:n, n + 1 : n + 4].copy(),
-            e[:n, n + 4].copy(), self, float(dt),
-        )  # fmt: skip
+            ad, gd[:, :1].copy(), gd[:, 1:4].copy(), gd[:, 4].copy(), self, float(dt)
+        )
 
 
 @dataclass(frozen=True)

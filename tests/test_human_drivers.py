@@ -30,6 +30,7 @@ from aerohandling.drivers.human import (
 )
 from aerohandling.drivers.rollout import rollout
 from aerohandling.evaluation.metrics import get_metric
+from aerohandling.vehicle.linear import zoh
 
 DT = 0.01
 SPEED = 120 / 3.6
@@ -321,6 +322,10 @@ def test_neuromuscular_filter_is_exact():
     t = np.arange(101) * DT
     _, y, _ = signal.lsim(([w * w], [1.0, 2 * z * w, w * w]), t, t)  # ramp: exact in lsim
     np.testing.assert_allclose(out, y[1:], atol=1e-10)
+    # the one ZOH discretiser on [theta_c, theta, theta'] with the rate command as input
+    a = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [w * w, -w * w, -2 * z * w]])
+    ad, bd = zoh(a, np.array([[1.0], [0.0], [0.0]]), DT)
+    assert np.array_equal(phi, ad) and np.array_equal(gam, bd[:, 0])
 
 
 # -- bad parameters -------------------------------------------------------------------------------

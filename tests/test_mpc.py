@@ -24,6 +24,7 @@ from aerohandling.drivers.prediction import (
 )
 from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle
 from aerohandling.vehicle import plant as pl
+from aerohandling.vehicle.linear import zoh
 
 DT = 0.01
 LANE_MARGIN = 1.75 - 0.9  # lane half-width minus half the car width, m
@@ -105,6 +106,9 @@ def test_prediction_model_is_the_plant_lateral_part(vehicle):
     m = lateral_model(vehicle)
     assert m.n == 11 and m.states[pl.TSW] == "theta_sw" and "omega_sw" not in m.states
     dm = m.discretize(DT)
+    ad, gd = zoh(m.A, np.hstack([m.B, m.E, m.c[:, None]]), DT)  # [u, w, 1] held over DT
+    assert np.array_equal(dm.Ad, ad) and np.array_equal(dm.Bd, gd[:, :1])
+    assert np.array_equal(dm.Ed, gd[:, 1:4]) and np.array_equal(dm.cd, gd[:, 4])
     plant = VehiclePlant(vehicle, 1, PlantOptions(tyre_model="linear"))
     rng = np.random.default_rng(0)
     x = np.zeros(m.n)

@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
-from scipy.signal import welch
+from scipy.signal import cont2discrete, welch
 
 from aerohandling.core.config import ConfigError
 from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle
 from aerohandling.vehicle import plant as pl
+from aerohandling.vehicle.linear import zoh
 from aerohandling.vehicle.params import load_ride
 from aerohandling.vehicle.road import RoadProfile, iso8608_psd
 
@@ -185,3 +186,22 @@ def test_road_classes_scale_by_four():
     assert c.stationary_std / a.stationary_std == pytest.approx(4.0)
     with pytest.raises(ValueError, match="allowed"):
         RoadProfile("E", [1])
+
+
+def test_zoh_is_the_exact_discretisation(vehicle):
+    """zoh: exact for x' = A x + B u with u held (first-order lag, ramp integrator) and the
+    same as scipy's zero-order hold on the plant's linear model; StateSpace.discretize is it."""
+    a, b, dt = -4.0, 2.0, 0.05
+    ad, bd = zoh(np.array([[a]]), np.array([[b, 0.0]]), dt)
+    assert ad[0, 0] == pytest.approx(np.exp(a * dt), rel=1e-14)
+    assert bd[0] == pytest.approx([b / a * (np.exp(a * dt) - 1.0), 0.0], rel=1e-14)
+    ad, bd = zoh(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), dt)
+    np.testing.assert_allclose(ad, [[1.0, dt], [0.0, 1.0]], atol=1e-15)
+    np.testing.assert_allclose(bd[:, 0], [dt * dt / 2, dt], atol=1e-15)
+    ss = pl.linearize(pl.pack_parameters(vehicle, linear=True))
+    ad, bd = zoh(ss.A, ss.B, 0.01)
+    ref = cont2discrete((ss.A, ss.B, ss.C, ss.D), 0.01, method="zoh")
+    np.testing.assert_allclose(ad, ref[0], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(bd, ref[1], rtol=1e-12, atol=1e-14)
+    same = ss.discretize(0.01)
+    assert np.array_equal(same[0], ad) and np.array_equal(same[1], bd)

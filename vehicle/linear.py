@@ -14,6 +14,22 @@ import numpy as np
 from scipy.linalg import expm
 
 
+def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation of x' = A x + B u, u held over ``dt`` (s).
+
+    ``A`` (n, n), ``B`` (n, m); returns (Ad (n, n), Bd (n, m)), x+ = Ad x + Bd u, from
+    expm([[A, B], [0, 0]] dt). An affine term c is an input column held at 1. The one
+    discretiser of the plant, the MPC prediction model and the human drivers' neuromuscular
+    filter.
+    """
+    n, m = B.shape
+    big = np.zeros((n + m, n + m))
+    big[:n, :n] = A
+    big[:n, n:] = B
+    e = expm(big * dt)
+    return e[:n, :n].copy(), e[:n, n:].copy()
+
+
 @dataclass(frozen=True)
 class Mode:
     """One eigenvalue pair of a linear system."""
@@ -113,13 +129,8 @@ class StateSpace:
         return -np.linalg.solve(self.A, self.B @ np.asarray(u, dtype=float))
 
     def discretize(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """Exact zero-order-hold discretisation: (Ad, Bd) from expm([[A, B], [0, 0]] dt)."""
-        n, m = self.B.shape
-        big = np.zeros((n + m, n + m))
-        big[:n, :n] = self.A
-        big[:n, n:] = self.B
-        e = expm(big * dt)
-        return e[:n, :n].copy(), e[:n, n:].copy()
+        """Exact zero-order-hold discretisation over ``dt`` (s): see :func:`zoh`."""
+        return zoh(self.A, self.B, dt)
 
     def sub(self, inputs: Sequence[int | str], outputs: Sequence[int | str]) -> StateSpace:
         """The subsystem from selected inputs to selected outputs."""
