@@ -21,9 +21,9 @@ import numpy as np
 from aerohandling.aero_models import fluctuation as fl
 from aerohandling.aero_models.ahmed import load_aero_params
 from aerohandling.aero_models.transient import PrescribedMotion, TransientAeroModel
+from aerohandling.core.files import atomic_write, atomic_write_text
 from aerohandling.data import data_path
 from aerohandling.envs.coupling import fig7
-from aerohandling.evaluation.store import atomic_write_text
 
 AHMED_U = 40.0  # m/s, seed §2.1
 PITCH_AMP = np.radians(0.878)  # seed Fig. 4
@@ -58,10 +58,7 @@ def _figure(w: float = 9.0, h: float = 3.4):
 
 def _save(fig, out: Path, name: str) -> str:
     fig.tight_layout()
-    path = out / f"{name}.png"
-    tmp = out / f".{name}.tmp.png"
-    fig.savefig(tmp, format="png")
-    tmp.replace(path)
+    path = atomic_write(out / f"{name}.png", lambda fh: fig.savefig(fh, format="png"), binary=True)
     return path.name
 
 

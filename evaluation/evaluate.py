@@ -7,11 +7,13 @@ import time
 from pathlib import Path
 from typing import Any
 
+from aerohandling.core.files import atomic_write_text
+
 from .campaign import CampaignSpec, code_version, load_campaign
 from .report import render_report
 from .runner import run_campaign
 from .stats import claim_drivers, summarise, summary_json
-from .store import ResultStore, atomic_write_text
+from .store import ResultStore
 
 DEFAULT_OUT = Path("results") / "default"
 

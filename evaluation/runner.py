@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from aerohandling.core.files import atomic_write
 from aerohandling.drivers.registry import build_driver
 from aerohandling.drivers.rollout import rollout
 from aerohandling.evaluation.metrics import METRICS, compute_metrics
@@ -86,11 +87,9 @@ def _trace_path(out_dir: Path, key: RunKey) -> Path:
 
 
 def _save_trace(out_dir: Path, key: RunKey, trace: dict[str, np.ndarray]) -> None:
-    path = _trace_path(out_dir, key)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.npz")
-    np.savez_compressed(tmp, **trace)
-    tmp.replace(path)
+    atomic_write(
+        _trace_path(out_dir, key), lambda fh: np.savez_compressed(fh, **trace), binary=True
+    )
 
 
 def run_campaign(

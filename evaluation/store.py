@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from aerohandling.core.files import atomic_write
+
 SCHEMA_VERSION = 1
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -209,7 +211,7 @@ class ResultStore:
     # -- export -------------------------------------------------------------------------------
     def export_csv(self, path: str | Path, campaign: str | None = None) -> Path:
         rows = self.metric_rows(campaign)
-        return _atomic_write(Path(path), lambda fh: _write_csv(fh, rows), text=True)
+        return atomic_write(path, lambda fh: _write_csv(fh, rows))
 
     def export_parquet(self, path: str | Path, campaign: str | None = None) -> Path:
         import pyarrow as pa
@@ -218,7 +220,7 @@ class ResultStore:
         rows = self.metric_rows(campaign)
         cols = rows[0].keys() if rows else []
         table = pa.table({c: [r[c] for r in rows] for c in cols})
-        return _atomic_write(Path(path), lambda fh: pq.write_table(table, fh), text=False)
+        return atomic_write(path, lambda fh: pq.write_table(table, fh), binary=True)
 
 
 def _dicts(cur: sqlite3.Cursor) -> list[dict[str, Any]]:
@@ -236,20 +238,6 @@ def _write_csv(fh: Any, rows: Iterable[dict[str, Any]]) -> None:
     w = csv.DictWriter(fh, fieldnames=list(rows[0].keys()) if rows else ["metric"])
     w.writeheader()
     w.writerows(rows)
-
-
-def _atomic_write(path: Path, write: Any, text: bool) -> Path:
-    """Write to a temporary file beside ``path`` and rename it over ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w" if text else "wb", **({"newline": ""} if text else {})) as fh:
-        write(fh)
-    tmp.replace(path)
-    return path
-
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    return _atomic_write(Path(path), lambda fh: fh.write(text), text=True)
 
 
 def iter_chunks(items: list, size: int) -> Iterator[list]:

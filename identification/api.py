@@ -7,14 +7,13 @@ Models (``--model``) and the bundle kinds they apply to are in :data:`MODELS`.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from aerohandling.core.files import atomic_write_text
 from aerohandling.measurements.bundle import Bundle, BundleError, load_bundle
 
 from ._blas import single_threaded_blas
@@ -87,30 +86,16 @@ def identify(
     )
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual file mode
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_outputs(ident: Identification, out_dir: str | Path) -> tuple[Path, Path]:
     """Write ``identification.json`` and ``report.html`` into ``out_dir`` (created if
-    needed), each through a temporary file and ``os.replace``."""
+    needed), each atomically (:func:`aerohandling.core.files.atomic_write_text`)."""
     with single_threaded_blas():
         html = render_html(ident.session, ident.result, ident.report)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     pj, ph = out / "identification.json", out / "report.html"
-    _atomic_write(pj, ident.json_text)
-    _atomic_write(ph, html)
+    atomic_write_text(pj, ident.json_text)
+    atomic_write_text(ph, html)
     return pj, ph
 
 

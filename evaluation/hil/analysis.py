@@ -34,10 +34,11 @@ from typing import Any
 import numpy as np
 from scipy.stats import spearmanr, wilcoxon
 
+from aerohandling.core.files import atomic_write_text
 from aerohandling.evaluation.campaign import ATTRIBUTES
 from aerohandling.evaluation.metrics import METRICS
 from aerohandling.evaluation.stats import decide, mean_ci, paired_relative_change
-from aerohandling.evaluation.store import ResultStore, atomic_write_text
+from aerohandling.evaluation.store import ResultStore
 
 FORMAT = "aerohandling-ratings/1"
 ALPHA = 0.05
