@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from aerohandling.core.signals import sdlp
+
 # per-channel precision scales (SI) of ObservationScaler: the steady state of a good driver at
 # 120 km/h on the baseline car is ~0.5 mm, 0.3 mrad, 2 mrad/s, 0.03 m/s^2, 5 mrad, 0.3 N m
 BASE_SCALE = {
@@ -25,6 +27,7 @@ BASE_SCALE = {
     "U": 10.0,
 }
 OBS_NAMES_BASE = ("y", "psi", "r", "a_y", "theta_sw", "T_sw", "U")  # as aerohandling.envs.lane_keep
+
 
 def observation_names(preview_distances: Sequence[float]) -> list[str]:
     return [*OBS_NAMES_BASE, *(f"preview_{d:g}m" for d in preview_distances)]
@@ -72,7 +75,8 @@ def evaluate_batched(
     """Drive one car per seed for ``duration`` s in one batch (car i equals a single
     ``LaneKeepEnv`` with seed i, bit for bit; only the batched policy call may round
     differently). ``act`` maps observations (N, n_obs) to actions (N, 1). Returns per seed the
-    SDLP (m, population std of y over the run), completion and the action RMS."""
+    SDLP (m, :func:`aerohandling.core.signals.sdlp` of y over the run), completion and the
+    action RMS."""
     from aerohandling.envs.config import make_config
     from aerohandling.envs.vector import LaneKeepVectorEnv
     from aerohandling.vehicle import plant as pl
@@ -97,11 +101,11 @@ def evaluate_batched(
             alive &= ~term
         ys[k + 1] = env.state[:, pl.Y]
     # a car that left the lane counts up to its last state before the terminal step
-    sdlp = [float(np.std(ys[: length[i] + int(alive[i]), i])) for i in range(n)]
+    sdlps = [sdlp(ys[: length[i] + int(alive[i]), i]) for i in range(n)]
     rms = [float(np.sqrt(np.mean(acts[: length[i], i] ** 2))) for i in range(n)]
     return {
         "seeds": [int(s) for s in seeds],
-        "sdlp": sdlp,
+        "sdlp": sdlps,
         "completed": alive.tolist(),
         "action_rms": rms,
     }

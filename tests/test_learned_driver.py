@@ -11,7 +11,7 @@ import pytest
 from aerohandling.cli import main
 from aerohandling.drivers.base import Driver
 from aerohandling.drivers.learned import DEFAULT_POLICY, LearnedDriver
-from aerohandling.drivers.rl_common import OBS_NAMES_BASE, RewardShaping
+from aerohandling.drivers.rl_common import OBS_NAMES_BASE, RewardShaping, evaluate_batched
 from aerohandling.drivers.rollout import rollout
 from aerohandling.drivers.training import TrainConfig
 from aerohandling.envs.lane_keep import LaneKeepEnv
@@ -148,6 +148,26 @@ def test_reward_shaping_and_car_groups() -> None:
     assert np.all(rew <= 1.0)
     with pytest.raises(ValueError, match="none left"):
         TrainConfig(n_envs=4, groups=((4, {"scenario": "oval"}),)).validate()
+
+
+class _Proportional:
+    """A privileged-free lane keeper, elementwise so batched and single calls agree exactly."""
+
+    name, privileged = "p", False
+
+    def reset(self, info, seed=None) -> None:
+        return None
+
+    def act(self, obs: np.ndarray, info=None) -> np.ndarray:
+        return np.clip(-2.0 * obs[..., :1] - 5.0 * obs[..., 1:2], -1.0, 1.0)
+
+
+def test_batched_evaluation_sdlp_is_the_metric() -> None:
+    p = _Proportional()
+    res = evaluate_batched(p.act, [3, 4], duration=2.0, turbulence_intensity=0.1)
+    for seed, value in zip(res["seeds"], res["sdlp"], strict=True):
+        run = rollout(p, seed, 2.0, turbulence_intensity=0.1)
+        assert value == sdlp(run["y"], run.fs) and value > 0
 
 
 # -- the train CLI ----------------------------------------------------------------------------

@@ -91,6 +91,13 @@ def test_sdlp_of_a_sine_and_2hz_resampling():
     assert M.sdlp(y1, FS, resample_hz=2.0) == pytest.approx(0.0, abs=1e-12)
 
 
+def test_sdlp_is_the_shared_definition():
+    from aerohandling.core.signals import sdlp
+
+    y = 0.3 + sine(0.25, 0.1) + 0.01 * np.random.default_rng(2).standard_normal(T60.size)
+    assert M.sdlp(y, FS) == sdlp(y) == float(np.std(y))
+
+
 def _half_cosine(knots_deg, seg_s, fs=FS):
     """Angle (rad) moving between the knots with half-cosine segments: the derivative is zero
     exactly at the knots, so the interior knots are the only stationary points."""

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
+from aerohandling.core.signals import sdlp as _sdlp
+
 from ._common import (
     DEG,
     band_mask,
@@ -47,7 +49,7 @@ def sdlp(y, fs: float, resample_hz: float | None = None) -> float:
         yy = resample_uniform(yy, fs, r, antialias=False)
         if yy.size < 2:
             raise ValueError(f"resample_hz={r:g} leaves fewer than 2 samples in y")
-    return float(np.std(yy))
+    return _sdlp(yy)
 
 
 def yaw_rate_rms(r, fs: float, remove_mean: bool = False) -> float:
