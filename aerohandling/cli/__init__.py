@@ -123,6 +123,13 @@ def _group(text: str) -> tuple[int, dict[str, object]]:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
+    if args.export_onnx or args.policy:
+        if not args.export_onnx:
+            raise ValueError("--policy only goes with --export-onnx OUT.onnx")
+        from aerohandling.drivers.onnx_export import main_export
+
+        print(main_export(args.export_onnx, args.policy))
+        return 0
     from aerohandling.drivers.training import RewardShaping, TrainConfig, train
 
     env_options = dict(args.env_option or [])
@@ -296,6 +303,20 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:
     )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-tensorboard", action="store_true", help="no TensorBoard logs")
+    ex = tr.add_argument_group("export instead of training")
+    ex.add_argument(
+        "--export-onnx",
+        default=None,
+        metavar="OUT.onnx",
+        help="write a policy as ONNX (observation -> clipped deterministic action, "
+        "docs/learned_driver.md) and train nothing",
+    )
+    ex.add_argument(
+        "--policy",
+        default=None,
+        metavar="P.zip",
+        help="with --export-onnx: the policy (default the shipped lane_keep_ppo.zip)",
+    )
     tr.set_defaults(func=_cmd_train)
 
 
