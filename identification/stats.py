@@ -2,7 +2,14 @@
 Ljung's cross-correlation bounds, Holm's correction, BIC and NRMSE.
 
 Everything works on *segments*: a list of 1-D arrays (one per run), because runs are separate
-records whose ends must not be joined by a filter or a lag product.
+records whose ends must not be joined by a filter or a lag product. statsmodels computes the
+per-segment pieces (autocovariances, the Newey-West meat, the Ljung-Box Q); this module pools
+them: lag products and squares are summed over the segments before they are divided, so a
+pooled correlation is not an average of per-run ones. Kept here, each equal to statsmodels on
+one segment (tests/test_identification_statsmodels.py): the least-squares AR fit over all
+runs (``_ar_ls``; statsmodels fits one series: ``AutoReg(trend="n")``), the cross-correlation
+(:func:`pooled_ccf`, only the lags asked for), Holm's correction (:func:`holm`, without
+statsmodels' per-call garbage collection) and Ljung's residual-input test (:func:`ccf_test`).
 """
 
 from __future__ import annotations
@@ -13,6 +20,8 @@ from typing import Protocol
 
 import numpy as np
 from scipy import signal, stats
+from statsmodels.stats.sandwich_covariance import S_hac_simple
+from statsmodels.tsa.stattools import acovf, q_stat
 
 Segments = Sequence[np.ndarray]
 
@@ -222,27 +231,39 @@ def fit_noise(
 # ----------------------------------------------------------------------------- correlation
 
 
+def _lag_sums(x: np.ndarray, nlags: int) -> np.ndarray:
+    """sum_t (x_{t+k} - xbar)(x_t - xbar), k = 0..nlags, of one segment: statsmodels'
+    biased autocovariance (direct, only the lags asked for) times its length."""
+    return acovf(x, adjusted=False, demean=True, fft=False, nlag=nlags) * x.size
+
+
 def pooled_acf(segs: Segments, nlags: int) -> np.ndarray:
-    """Autocorrelation r_1..r_nlags pooled over segments (each demeaned)."""
-    segs = [s - s.mean() for s in segs if s.size > nlags + 1]
-    den = sum(s @ s for s in segs)
-    if den <= 0:
+    """Autocorrelation r_1..r_nlags pooled over segments (each demeaned): the lag products of
+    all segments over their summed squares. One segment: statsmodels ``acf(fft=False)``."""
+    segs = [np.asarray(s, float) for s in segs if s.size > nlags + 1]
+    if not segs:
         return np.zeros(nlags)
-    return np.array([sum(s[:-k] @ s[k:] for s in segs) / den for k in range(1, nlags + 1)])
+    c = sum(_lag_sums(s, nlags) for s in segs)
+    if c[0] <= 0:
+        return np.zeros(nlags)
+    return c[1:] / c[0]
 
 
 def ljung_box(segs: Segments, lags: int = 25, dof: int = 0) -> tuple[float, float]:
-    """Pooled Ljung-Box statistic Q and p-value (chi^2 with ``lags - dof`` degrees)."""
+    """Pooled Ljung-Box statistic Q (statsmodels ``q_stat`` of :func:`pooled_acf`, n the
+    total length) and p-value (chi^2 with ``lags - dof`` degrees, at least 1). ``lags`` is
+    capped at max(2, n // 5). One segment: ``acorr_ljungbox(x, [lags], model_df=dof)``."""
     n = sum(s.size for s in segs)
     lags = int(min(lags, max(2, n // 5)))
-    r = pooled_acf(segs, lags)
-    k = np.arange(1, lags + 1)
-    q = float(n * (n + 2) * np.sum(r**2 / (n - k)))
+    q = float(q_stat(pooled_acf(segs, lags), n)[0][-1])
     return q, float(stats.chi2.sf(q, max(lags - dof, 1)))
 
 
 def pooled_ccf(e_segs: Segments, u_segs: Segments, maxlag: int) -> np.ndarray:
-    """Cross-correlation r_eu(k) = corr(e_{t+k}, u_t), k = -maxlag..maxlag, pooled."""
+    """Cross-correlation r_eu(k) = corr(e_{t+k}, u_t), k = -maxlag..maxlag, pooled: the lag
+    products of all segments over the square root of both summed squares. One segment:
+    statsmodels ``ccf(e, u, adjusted=False)`` for k >= 0. The products are formed here, for
+    only the lags asked for: ``ccovf`` computes all n lags by FFT (9x slower on the example)."""
     pairs = [
         (e - e.mean(), u - u.mean())
         for e, u in zip(e_segs, u_segs, strict=True)
@@ -319,24 +340,11 @@ def projector(B: np.ndarray) -> np.ndarray:
     return gram_pinv(B) @ B.T
 
 
-def nw_bandwidth(n: int) -> int:
-    """Newey-West automatic bandwidth floor(4 (n/100)^(2/9))."""
-    return int(np.floor(4 * (max(n, 1) / 100.0) ** (2.0 / 9.0)))
-
-
 def hac_meat(scores: Segments, bandwidth: int | None = None) -> np.ndarray:
-    """Newey-West (Bartlett) long-run covariance of score rows, summed over segments."""
-    k = scores[0].shape[1]
-    S = np.zeros((k, k))
-    for g in scores:
-        n = g.shape[0]
-        L = nw_bandwidth(n) if bandwidth is None else bandwidth
-        S += g.T @ g
-        for lag in range(1, min(L, n - 1) + 1):
-            w = 1.0 - lag / (L + 1.0)
-            G = g[lag:].T @ g[:-lag]
-            S += w * (G + G.T)
-    return S
+    """Newey-West (Bartlett) long-run covariance of score rows (n_s, k), summed over segments
+    (no lag product crosses a segment end): statsmodels ``S_hac_simple`` per segment, with
+    ``bandwidth`` lags or (None) its automatic floor(4 (n_s/100)^(2/9)) of each segment."""
+    return sum(S_hac_simple(np.asarray(g, float), nlags=bandwidth) for g in scores)
 
 
 def hac_cov(J_segs: Segments, r_segs: Segments, bandwidth: int | None = None) -> np.ndarray:
@@ -350,7 +358,9 @@ def hac_cov(J_segs: Segments, r_segs: Segments, bandwidth: int | None = None) ->
 
 
 def holm(pvals: Sequence[float]) -> np.ndarray:
-    """Holm-Bonferroni adjusted p-values (same order as given)."""
+    """Holm-Bonferroni adjusted p-values (same order as given); a NaN p-value (an undefined
+    test) counts as 1. Equal to statsmodels ``multipletests(method="holm")``, which is not
+    called: its Holm branch runs ``gc.collect()``, 0.2 s a call in identify."""
     p = np.asarray(pvals, float)
     m = p.size
     if m == 0:
