@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import signal
 from scipy.linalg import expm
 
 if TYPE_CHECKING:
     import control
+    from scipy import signal
 
 
 def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -232,6 +232,8 @@ class StateSpace:
         the exact ZOH discretisation (:func:`zoh`) with that sample time. scipy keeps no
         names; its ``freqresp``/``dfreqresp`` go through a transfer function (SISO only, and
         ill-conditioned for many states: prefer :meth:`frequency_response`)."""
+        from scipy import signal
+
         A, B = self._matrices(dt)
         if dt is None:
             return signal.StateSpace(A, B, self.C, self.D)
