@@ -9,8 +9,6 @@ resolves; the output says so instead of drawing look-alikes.
 
 from __future__ import annotations
 
-import base64
-import html
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -21,7 +19,9 @@ import numpy as np
 from aerohandling.aero_models import fluctuation as fl
 from aerohandling.aero_models.ahmed import load_aero_params
 from aerohandling.aero_models.transient import PrescribedMotion, TransientAeroModel
-from aerohandling.core.files import atomic_write, atomic_write_text
+from aerohandling.core.files import atomic_write_bytes, atomic_write_text
+from aerohandling.core.report import Cell, Page, Text, figure, new_figure, png_bytes, render_page
+from aerohandling.core.report import table as html_table
 from aerohandling.data import data_path
 from aerohandling.envs.coupling import fig7
 
@@ -47,19 +47,12 @@ class Claim:
         object.__setattr__(self, "passed", bool(self.passed))
 
 
-def _figure(w: float = 9.0, h: float = 3.4):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(w, h), dpi=90)
-    FigureCanvasAgg(fig)
-    return fig
+def _figure(w: float = 10.0, h: float = 3.8):
+    return new_figure(w, h)
 
 
 def _save(fig, out: Path, name: str) -> str:
-    fig.tight_layout()
-    path = atomic_write(out / f"{name}.png", lambda fh: fig.savefig(fh, format="png"), binary=True)
-    return path.name
+    return atomic_write_bytes(out / f"{name}.png", png_bytes(fig)).name
 
 
 def signed_area(x: np.ndarray, y: np.ndarray) -> float:
@@ -71,7 +64,9 @@ def signed_area(x: np.ndarray, y: np.ndarray) -> float:
 def fig4(out: Path) -> tuple[str, list[Claim]]:
     model = TransientAeroModel(load_aero_params(), "fum")
     p = model.params
-    fig = _figure(9, 3.6)
+    from matplotlib.ticker import MaxNLocator
+
+    fig = _figure(10, 4.0)
     axes = {"pitch": fig.add_subplot(121), "heave": fig.add_subplot(122)}
     claims = []
     for motion, amp in (("pitch", PITCH_AMP), ("heave", HEAVE_AMP)):
@@ -91,10 +86,11 @@ def fig4(out: Path) -> tuple[str, list[Claim]]:
                 areas[f] = signed_area(xs, cz)
             scale = np.degrees(1.0) if motion == "pitch" else 1.0 / p.L
             ax.plot(xs * scale, cz, lw=1.2, label=f"{f:g} Hz")
-        ax.set_xlabel("theta, deg" if motion == "pitch" else "z/L", fontsize=8)
-        ax.set_ylabel("CZ", fontsize=8)
-        ax.set_title(f"Fig. 4 analogue: CZ in {motion} (FUM, U = 40 m/s)", fontsize=9)
-        ax.legend(fontsize=7)
+        ax.set_xlabel("pitch angle theta [deg]" if motion == "pitch" else "heave z/L [-]")
+        ax.set_ylabel("lift coefficient CZ [-]")
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+        ax.set_title(f"Fig. 4 analogue: CZ in {motion} (FUM, U = 40 m/s)", fontsize=10)
+        ax.legend(fontsize=8, title="forcing", title_fontsize=8)
         sense = "clockwise" if motion == "pitch" else "counter-clockwise"
         ok = all((a < 0) if motion == "pitch" else (a > 0) for a in areas.values())
         measured = ", ".join(
@@ -136,7 +132,7 @@ def fig5_6(out: Path) -> tuple[str, list[Claim]]:
     params = load_aero_params()
     lines = {k: TransientAeroModel(params, k) for k in ("qum", "fum")}
     fs_line = np.linspace(0.0, 1.0, 300)
-    fig = _figure(9, 6.0)
+    fig = _figure(10, 6.8)
     claims = []
     dev: dict[str, dict[str, np.ndarray]] = {}
     for row, (motion, inp) in enumerate((("pitch", "theta"), ("heave", "z"))):
@@ -151,11 +147,15 @@ def fig5_6(out: Path) -> tuple[str, list[Claim]]:
             ax_g.plot(p[sel, 0], p[sel, 1], "o", ms=4, label=f"{U:g} m/s")
             ax_p.plot(p[sel, 0], np.degrees(p[sel, 2]), "o", ms=4, label=f"{U:g} m/s")
         fig_no = 5 if motion == "pitch" else 6
-        ax_g.set_title(f"Fig. {fig_no} analogue: |CZ / {inp}| in {motion}", fontsize=9)
-        ax_p.set_title(f"phase of CZ / {inp}, deg", fontsize=9)
+        per = "[1/rad]" if inp == "theta" else "[-]"
+        inp_l = "theta" if inp == "theta" else "(z/L)"
+        ax_g.set_title(f"Fig. {fig_no} analogue: gain of CZ / {inp_l} in {motion}", fontsize=10)
+        ax_p.set_title(f"Fig. {fig_no} analogue: phase of CZ / {inp_l} in {motion}", fontsize=10)
+        ax_g.set_ylabel(f"|CZ / {inp_l}| {per}")
+        ax_p.set_ylabel("phase [deg]")
         for ax in (ax_g, ax_p):
-            ax.set_xlabel("f* = f L / U", fontsize=8)
-            ax.legend(fontsize=6)
+            ax.set_xlabel("reduced frequency f* = f L / U [-]")
+            ax.legend(fontsize=7, ncol=2)
         dev[motion] = {}
         for kind, m in lines.items():
             g, ph = m.gain_phase(p[:, 0], "CZ", inp)
@@ -214,15 +214,15 @@ def fig5_6(out: Path) -> tuple[str, list[Claim]]:
 def fig7_claims(out: Path) -> tuple[str, list[Claim]]:
     res = fig7()
     peaks = res.peaks()
-    fig = _figure(7, 3.6)
+    fig = _figure(8, 3.8)
     ax = fig.add_subplot(111)
     for level, c in res.curves.items():
         ax.semilogx(c.f_hz, c.gain, lw=1.1, label=f"model {level}")
     ax.set_xlim(0.3, 20)
-    ax.set_xlabel("f, Hz", fontsize=8)
-    ax.set_ylabel("|z / z_f0|", fontsize=8)
-    ax.set_title(f"Fig. 7 analogue: Ahmed x4 half-car at {res.speed:g} m/s", fontsize=9)
-    ax.legend(fontsize=7)
+    ax.set_xlabel("f [Hz]")
+    ax.set_ylabel("body heave over road input |z / z_f0| [-]")
+    ax.set_title(f"Fig. 7 analogue: Ahmed x4 half-car at {res.speed:g} m/s", fontsize=10)
+    ax.legend(fontsize=8)
     fa = peaks["A"][0]
     lower = {k: peaks[k][0] < fa for k in ("B", "C", "D")}
     dc = abs(peaks["D"][1] / peaks["C"][1] - 1)
@@ -257,14 +257,15 @@ def fig8_11(out: Path) -> tuple[list[str], list[Claim]]:
     st = np.geomspace(0.002, 0.3, 600)
     figs, claims = [], []
     full = {c: fl.psd_st(c, st, "full") for c in CONFIGS}
-    fig = _figure(9, 3.4)
+    fig = _figure(10, 4.0)
     for i, ch in enumerate(("CMX", "CMZ")):
         ax = fig.add_subplot(1, 2, i + 1)
         for c in CONFIGS:
             ax.loglog(st, full[c][ch], lw=1.0, label=c)
-        ax.set_xlabel("St = f sqrt(A) / U", fontsize=8)
-        ax.set_title(f"Fig. 8 analogue: {ch} PSD, full scale", fontsize=9)
-        ax.legend(fontsize=6)
+        ax.set_xlabel("Strouhal number St = f sqrt(A) / U [-]")
+        ax.set_ylabel(f"PSD of {ch} per unit St [-]")
+        ax.set_title(f"Fig. 8 analogue: {ch} PSD, full scale", fontsize=10)
+        ax.legend(fontsize=7)
     figs.append(_save(fig, out, "fig8_moment_psd_full_scale"))
     for ch in ("CMX", "CMZ"):
         b = full["baseline"][ch]
@@ -285,15 +286,16 @@ def fig8_11(out: Path) -> tuple[list[str], list[Claim]]:
     f_model = np.geomspace(0.2, 60.0, 800)
     st_m = model.strouhal(f_model)
     scale_psd = {c: fl.psd(c, f_model, scale="model", balance=True) for c in CONFIGS}
-    fig = _figure(9, 3.4)
+    fig = _figure(10, 4.0)
     for i, ch in enumerate(("CMX", "CMZ")):
         ax = fig.add_subplot(1, 2, i + 1)
         for c in CONFIGS:
             ax.loglog(st_m, scale_psd[c][ch], lw=1.0, label=c)
         ax.axvline(model.strouhal(11.7), color="k", lw=0.6, ls=":")
-        ax.set_xlabel("St (28 % model, 40 m/s)", fontsize=8)
-        ax.set_title(f"Fig. 11 analogue: {ch} PSD with balance resonance", fontsize=9)
-        ax.legend(fontsize=6)
+        ax.set_xlabel("Strouhal number St [-] (28 % model, 40 m/s)")
+        ax.set_ylabel(f"PSD of {ch} [1/Hz]")
+        ax.set_title(f"Fig. 11 analogue: {ch} PSD with balance resonance", fontsize=10)
+        ax.legend(fontsize=7)
     figs.append(_save(fig, out, "fig11_moment_psd_scale_model"))
     for ch in ("CMX", "CMZ"):
         b = scale_psd["baseline"][ch]
@@ -342,16 +344,17 @@ def load_scale_model():
 def fig9_10(out: Path) -> tuple[list[str], list[Claim]]:
     bands = ((0.0, 1.0), (1.0, 2.15))  # Hz, full scale (St 0-0.044, 0.044-0.094)
     rms = {c: [fl.rms(c, "Cp_L1", b) for b in bands] for c in CONFIGS}
-    fig = _figure(8, 3.2)
+    fig = _figure(9, 3.8)
     ax = fig.add_subplot(111)
     w = 0.16
     for i, c in enumerate(CONFIGS):
         ax.bar(np.arange(2) + i * w, rms[c], w, label=c)
     ax.set_xticks(np.arange(2) + 2 * w)
     ax.set_xticklabels(["0-1.0 Hz (St 0-0.044)", "1.0-2.15 Hz (St 0.044-0.094)"])
-    ax.set_ylabel("(Cp)rms at L1", fontsize=8)
-    ax.set_title("Fig. 9 analogue: band rms of the rear-side pressure (full scale)", fontsize=9)
-    ax.legend(fontsize=6)
+    ax.set_xlabel("frequency band (full scale)")
+    ax.set_ylabel("(Cp)rms at L1 [-]")
+    ax.set_title("Fig. 9 analogue: band rms of the rear-side pressure (full scale)", fontsize=10)
+    ax.legend(fontsize=7)
     figs = [_save(fig, out, "fig9_pressure_band_rms")]
     b, roof, lamp = rms["baseline"], rms["roof_side_spoiler"], rms["combi_lamp_spoiler"]
     claims = [
@@ -373,7 +376,7 @@ def fig9_10(out: Path) -> tuple[list[str], list[Claim]]:
         ),
     ]
     lags = np.linspace(-3.0, 3.0, 301)
-    fig = _figure(7, 3.2)
+    fig = _figure(8, 3.8)
     ax = fig.add_subplot(111)
     rho0 = {}
     for c in CONFIGS:
@@ -381,10 +384,10 @@ def fig9_10(out: Path) -> tuple[list[str], list[Claim]]:
         rho0[c] = float(r[np.argmin(np.abs(lags))])
         ax.plot(lags, r, lw=1.0, label=c)
     ax.axhline(0, color="k", lw=0.5)
-    ax.set_xlabel("lag, s (full scale)", fontsize=8)
-    ax.set_ylabel("rho L1-R1", fontsize=8)
-    ax.set_title("Fig. 10 analogue: L1/R1 cross-correlation", fontsize=9)
-    ax.legend(fontsize=6)
+    ax.set_xlabel("lag [s] (full scale)")
+    ax.set_ylabel("correlation coefficient rho L1-R1 [-]")
+    ax.set_title("Fig. 10 analogue: L1/R1 cross-correlation", fontsize=10)
+    ax.legend(fontsize=7)
     figs.append(_save(fig, out, "fig10_l1_r1_correlation"))
     claims += [
         Claim(
@@ -437,11 +440,6 @@ def track_test(out: Path, summary: dict[str, Any]) -> list[Claim]:
     return claims
 
 
-def _img(out: Path, name: str) -> str:
-    data = base64.b64encode((out / name).read_bytes()).decode()
-    return f'<img alt="{html.escape(name)}" src="data:image/png;base64,{data}">'
-
-
 NOT_RESOLVED = (
     "Figs. 12-13 (hot-wire surveys of the wake: u_rms contours behind the model and the "
     "correlation of the yawing moment with the local velocity) concern the velocity field of "
@@ -452,35 +450,119 @@ NOT_RESOLVED = (
 )
 
 
-def write_paper(out: Path, figures: list[str], claims: list[Claim], extra_html: str = "") -> None:
+CAPTIONS = {
+    "fig4_lissajous": (
+        "CZ against the pitch angle theta in deg and against heave z/L, FUM, U = 40 m/s",
+        "One steady-state cycle per forcing frequency (0 Hz: the quasi-steady line); pitch "
+        "amplitude 0.878 deg, heave 8 mm as in the seed.",
+    ),
+    "fig5_6_cz_frequency_response": (
+        "Gain and phase in deg of CZ over pitch (1/rad) and over heave z/L against the reduced "
+        "frequency f* = f L / U",
+        "Dots: per-frequency sine fits of generated forced-oscillation records (FUM truth with "
+        "coloured noise) at 13.8, 40 and 50 m/s; lines: the QUM and FUM.",
+    ),
+    "fig7_ride": (
+        "Body heave over road input of the Ahmed x4 half-car against frequency in Hz",
+        "Models A (no aero) to D (aero stiffness, damping and added mass).",
+    ),
+    "fig8_moment_psd_full_scale": (
+        "PSD per unit Strouhal number of the rolling (CMX) and yawing (CMZ) moment "
+        "coefficients against St, full scale, per configuration",
+        "Analytic spectra of the fluctuating-load model (full-scale LES calibration).",
+    ),
+    "fig11_moment_psd_scale_model": (
+        "PSD in 1/Hz of CMX and CMZ of the 28 % model against St, with the balance resonance",
+        "Dotted line: the balance resonance at 11.7 Hz (St ~ 0.12).",
+    ),
+    "fig9_pressure_band_rms": (
+        "Band rms of the rear-side pressure coefficient at L1 per configuration in two bands",
+        "Full scale; 0-1.0 Hz (St 0-0.044) and 1.0-2.15 Hz (St 0.044-0.094).",
+    ),
+    "fig10_l1_r1_correlation": (
+        "Cross-correlation coefficient of the L1 and R1 rear-side pressures against lag in s",
+        "Full scale; rho(0) < 0: left and right fluctuate in antiphase.",
+    ),
+}
+
+
+def _claims_table(claims: list[Claim]):
+    return html_table(
+        ("figure", "claim", "expected", "measured", "result"),
+        [[c.figure, c.statement, c.expected, c.measured,
+          Cell("pass" if c.passed else "fail", "pass" if c.passed else "fail")]
+         for c in claims],
+    )  # fmt: skip
+
+
+def write_paper(
+    out: Path,
+    figures: list[str],
+    claims: list[Claim],
+    reduced: bool = False,
+    track_source: str = "",
+) -> None:
+    """Write ``paper.html`` and ``claims.json``. ``reduced``: the track test ran the reduced
+    campaign (``aerohandling paper --reduced``), which the page says in a banner and
+    ``claims.json`` records; ``track_source`` says where the track-test verdicts came from."""
     figs_c = [c for c in claims if c.kind == "figure"]
     track_c = [c for c in claims if c.kind == "track_test"]
-    rows = "".join(
-        f'<tr><td>{html.escape(c.figure)}</td><td class="l">{html.escape(c.statement)}</td>'
-        f'<td class="l">{html.escape(c.expected)}</td><td class="l">{html.escape(c.measured)}</td>'
-        f'<td class="{"pass" if c.passed else "fail"}">{"pass" if c.passed else "fail"}</td></tr>'
-        for c in claims
+    lead: list = []
+    if reduced:
+        lead.append(Text(f"Reduced run (--reduced). {reduced_note()}", "banner"))
+    lead.append(
+        Text(
+            f"{sum(c.passed for c in figs_c)} of {len(figs_c)} figure claims pass. Track "
+            f"test: the objective verdicts of {len(track_c)} attributes agree with the "
+            f"drivers' subjective rating in {sum(c.passed for c in track_c)} (all driver "
+            "models must agree for a match)."
+            + (f" Track test from {track_source}." if track_source else "")
+        )
     )
-    imgs = "\n".join(_img(out, f) for f in figures)
-    page = f"""<!DOCTYPE html><html><head><meta charset="utf-8"><title>aerohandling: the seed
-paper reproduced</title><style>body{{font-family:system-ui,sans-serif;max-width:1100px;
-margin:2em auto}} table{{border-collapse:collapse}} td,th{{border:1px solid #ccc;padding:3px 6px}}
-.pass{{background:#d9f2d9}} .fail{{background:#f6d5d5}} img{{max-width:100%}}</style></head>
-<body><h1>Effects of unsteady aerodynamic loads on vehicle motion: the seed's figures and
-claims from aerohandling</h1>
-<p>{sum(c.passed for c in figs_c)} of {len(figs_c)} figure claims pass. Track test: the
-objective verdicts of {len(track_c)} attributes agree with the drivers' subjective rating in
-{sum(c.passed for c in track_c)} (all driver models must agree for a match).</p>
-<table><tr><th>figure</th><th>claim</th><th>expected</th><th>measured</th><th></th></tr>
-{rows}</table>{extra_html}<h2>Figures</h2>{imgs}
-<h2>Figs. 12-13</h2><p>{html.escape(NOT_RESOLVED)}</p></body></html>"""
-    atomic_write_text(out / "paper.html", page)
+    page = Page(
+        "Effects of unsteady aerodynamic loads on vehicle motion: the seed's figures and "
+        "claims from aerohandling" + (" (reduced)" if reduced else ""),
+        lead,
+    )
+    page.section("Figure claims", _claims_table(figs_c))
+    if track_c:
+        page.section(
+            "Track test (seed \u00a74.2.3)" + (", reduced campaign" if reduced else ""),
+            _claims_table(track_c),
+        )
+    blocks = []
+    for name in figures:
+        alt, caption = CAPTIONS.get(Path(name).stem, (Path(name).stem.replace("_", " "), ""))
+        blocks.append(figure((out / name).read_bytes(), alt, caption))
+    page.section("Figures", *blocks)
+    page.section("Figs. 12-13", Text(NOT_RESOLVED))
+    atomic_write_text(out / "paper.html", render_page(page))
     doc = {
         "format": "aerohandling-paper-claims/1",
         "claims": [asdict(c) for c in claims],
         "not_reproduced": {"figures": ["Fig. 12", "Fig. 13"], "reason": NOT_RESOLVED},
+        "reduced": bool(reduced),
+        "track_test_source": track_source,
     }
     atomic_write_text(out / "claims.json", json.dumps(doc, indent=1))
+
+
+def _campaign_line(spec) -> str:
+    scen = ", ".join(
+        f"{k} {s.duration:g} s ({', '.join(s.drivers or list(spec.drivers))})"
+        for k, s in spec.scenarios.items()
+    )
+    return f"{scen}; {len(spec.seed_list)} seeds"
+
+
+def reduced_note() -> str:
+    """What ``--reduced`` leaves out of the track test, from the two campaigns themselves."""
+    return (
+        f"The track test ran the reduced campaign ({_campaign_line(_track_campaign(True))}) "
+        f"instead of the default one ({_campaign_line(_track_campaign(False))}). The figure "
+        "claims do not depend on it; the track-test verdicts can differ from those of the full "
+        "campaign."
+    )
 
 
 def _track_campaign(reduced: bool):
@@ -531,5 +613,9 @@ def run_paper(
             exports=(),
         )
     claims += track_test(out, summary)
-    write_paper(out, figures, claims)
+    if campaign_results is not None:
+        source = f"the campaign results in {campaign_results}"
+    else:
+        source = f"campaign '{summary.get('campaign', '')}' run into {out / 'track_test'}"
+    write_paper(out, figures, claims, reduced and campaign_results is None, source)
     return claims

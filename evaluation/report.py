@@ -1,54 +1,65 @@
-"""Self-contained HTML report of a campaign (figures inline as PNG, no external files)."""
+"""Self-contained HTML report of a campaign (figures inline as PNG, no external files).
+
+Built from ``summary.json``, the per-seed metric values in the results store (for the paired
+plots), the traces of the first seed and the aero-moment spectra of every run
+(``traces/aero_psd/``); laid out by the shared templates (``aerohandling.core.report``).
+Only presentation happens here: every number comes from the summary or the store.
+"""
 
 from __future__ import annotations
 
-import base64
-import html
-import io
 from pathlib import Path
 from typing import Any
 from urllib.parse import unquote
 
 import numpy as np
-from scipy.signal import welch
+
+from aerohandling.core.report import (
+    MISSING,
+    Cell,
+    Page,
+    Text,
+    figure,
+    fmt_ci,
+    fmt_num,
+    fmt_pct,
+    new_figure,
+    num,
+    render_page,
+    table,
+)
 
 from .campaign import CampaignSpec
+from .metrics import get_metric
 from .stats import claim_drivers
 
-_CSS = """
-body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1100px;color:#222}
-table{border-collapse:collapse;margin:1em 0;font-size:0.9em}
-th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}
-th{background:#f3f3f3} td.l,th.l{text-align:left}
-.improved{background:#d9f2d9} .worse{background:#f6d5d5} .unchanged{background:#f2f2f2}
-img{max-width:100%} h2{border-bottom:1px solid #ddd;padding-bottom:3px}
-.note{color:#555;font-size:0.9em}
-"""
+VERDICT_COLOURS = {"improved": "#2e7d32", "worse": "#c62828", "unchanged": "#616161"}
+RUN_COUNTS = {
+    "total": "runs in the campaign",
+    "skipped": "taken from the store (resumed)",
+    "ran": "run now",
+    "terminated": "terminated early (of those run now)",
+}
 
 
-def _figure(w: float = 9.0, h: float = 3.2):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(w, h), dpi=90)
-    FigureCanvasAgg(fig)
-    return fig
+NO_PSD = (
+    "No per-run aero spectra in this results folder (traces/aero_psd/): runs stored before "
+    "the spectra were kept have none; run the campaign into a new folder to get them."
+)
 
 
-def _png(fig) -> str:
-    buf = io.BytesIO()
-    fig.tight_layout()
-    fig.savefig(buf, format="png")
-    data = base64.b64encode(buf.getvalue()).decode()
-    return f'<img alt="figure" src="data:image/png;base64,{data}">'
+def _n(k: int, noun: str) -> str:
+    return f"{k} {noun}{'' if k == 1 else 's'}"
 
 
-def _fmt(v: Any) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return "nan" if not np.isfinite(v) else f"{v:.4g}"
-    return html.escape(str(v))
+def _unit(u: str) -> str:
+    """An axis-label unit: '[rad/s]', '[-]' for a dimensionless metric."""
+    return f"[{u}]" if u and u not in ("-", "1") else "[-]"
+
+
+def _colours(spec: CampaignSpec) -> dict[str, str]:
+    cycle = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2"]
+    return {c: cycle[i % len(cycle)] for i, c in enumerate(spec.configurations)}
 
 
 def _traces(out_dir: Path) -> dict[tuple[str, str, str], dict[str, np.ndarray]]:
@@ -60,204 +71,493 @@ def _traces(out_dir: Path) -> dict[tuple[str, str, str], dict[str, np.ndarray]]:
     return out
 
 
-def _bars(spec: CampaignSpec, summary: dict[str, Any]) -> str:
-    parts = []
-    metrics = [(a, v.metric, v.scenario) for a, v in spec.verdicts.items()]
-    for attr, metric, scenario in metrics:
-        rows = [
-            m for m in summary["metrics"] if m["metric"] == metric and m["scenario"] == scenario
-        ]
-        drivers = sorted({m["driver"] for m in rows})
-        fig = _figure(9, 2.8)
-        ax = fig.add_subplot(111)
-        width = 0.8 / max(len(spec.configurations), 1)
-        for i, cfg in enumerate(spec.configurations):
-            sel = [
-                next((m for m in rows if m["driver"] == d and m["configuration"] == cfg), None)
-                for d in drivers
-            ]
-            mean = np.array([m["mean"] if m and m["mean"] is not None else np.nan for m in sel])
-            lo = np.array([m["ci95"][0] if m and m["ci95"][0] is not None else np.nan for m in sel])
-            hi = np.array([m["ci95"][1] if m and m["ci95"][1] is not None else np.nan for m in sel])
-            x = np.arange(len(drivers)) + i * width
-            ax.bar(x, mean, width, label=cfg, yerr=[mean - lo, hi - mean], capsize=3)
-        ax.set_xticks(np.arange(len(drivers)) + width * (len(spec.configurations) - 1) / 2)
-        ax.set_xticklabels(drivers)
-        unit = rows[0]["unit"] if rows else ""
-        ax.set_ylabel(f"{metric} [{unit}]", fontsize=8)
-        ax.set_title(f"{attr}: {metric} (mean, 95 % CI over seeds)", fontsize=9)
-        ax.legend(fontsize=8)
-        parts.append(_png(fig))
-    return "\n".join(parts)
+def _aero_psds(out_dir: Path) -> dict[tuple[str, str], list[dict[str, np.ndarray]]]:
+    """(scenario, configuration) -> the spectra of every run (all drivers and seeds)."""
+    out: dict[tuple[str, str], list[dict[str, np.ndarray]]] = {}
+    for p in sorted((out_dir / "traces" / "aero_psd").glob("*.npz")):
+        scenario, cfg, drv, seed = p.stem.split("__")
+        with np.load(p) as z:
+            d = {k: z[k] for k in z.files}
+        d["driver"], d["seed"] = drv, seed
+        out.setdefault((scenario, unquote(cfg)), []).append(d)
+    return out
 
 
-def _trace_figs(spec: CampaignSpec, traces: dict) -> str:
-    parts = []
+def _per_seed(spec: CampaignSpec, out_dir: Path) -> dict[tuple, dict[int, float]]:
+    """(configuration, driver, scenario, metric) -> {seed: value} from the store, as
+    ``stats.summarise`` reads it; empty without a store."""
+    from .stats import _table
+    from .store import ResultStore
+
+    path = out_dir / "results.sqlite"
+    if not path.is_file():
+        return {}
+    with ResultStore(path) as store:
+        return dict(_table(store.metric_rows(spec.name)))
+
+
+# -- the header -----------------------------------------------------------------------------
+def _lead(spec: CampaignSpec, summary: dict[str, Any], info: dict[str, Any]) -> list:
+    scen = "; ".join(
+        f"{k} ({s.scenario}, {fmt_num(s.duration, 'g')} s: "
+        f"{', '.join(s.drivers or list(spec.drivers))})"
+        for k, s in spec.scenarios.items()
+    )
+    facts = [
+        ("campaign", spec.name),
+        ("configurations", ", ".join(spec.configurations) + f" (reference {spec.reference})"),
+        ("drivers", ", ".join(f"{k} ({d.type})" for k, d in spec.drivers.items())),
+        ("scenarios", scen),
+        ("seeds", f"{summary.get('seeds', len(spec.seed_list))} per combination"),
+        ("statistics", f"paired bootstrap {fmt_num(100 * spec.confidence, 'g')} % CI, "
+         f"{spec.bootstrap} resamples"),
+    ]  # fmt: skip
+    counts: dict[str, Any] = {}
+    for k, v in info.items():
+        if isinstance(v, dict):
+            counts.update(v)
+        else:
+            facts.append((k, str(v)))
+    blocks: list = [Text(spec.description)] if spec.description else []
+    blocks.append(table(("setting", "value"), facts, "Campaign"))
+    if counts:
+        blocks.append(
+            table(
+                [RUN_COUNTS.get(k, k) for k in counts],
+                [[int(v) if isinstance(v, int | float) else str(v) for v in counts.values()]],
+                "Runs",
+            )
+        )
+    return blocks
+
+
+# -- verdicts -------------------------------------------------------------------------------
+def _verdict_label(v: dict[str, Any], spec: CampaignSpec) -> str:
+    others = [c for c in spec.configurations if c != spec.reference]
+    return v["driver"] if len(others) <= 1 else f"{v['driver']}, {v['configuration']}"
+
+
+def _verdict_plot(spec: CampaignSpec, summary: dict[str, Any]):
+    attrs = list(dict.fromkeys(v["attribute"] for v in summary["verdicts"]))
+    if not attrs:
+        return None
+    per = {a: [v for v in summary["verdicts"] if v["attribute"] == a] for a in attrs}
+    ncol = 2 if len(attrs) > 1 else 1
+    nrow = -(-len(attrs) // ncol)
+    rows_per = max(len(v) for v in per.values())
+    fig = new_figure(10, nrow * (0.42 * rows_per + 1.55))
+    axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
+    for ax, attr in zip(axes, attrs, strict=False):
+        vs = per[attr]
+        metric, unit = vs[0]["metric"], vs[0].get("unit") or get_metric(vs[0]["metric"]).unit
+        y = np.arange(len(vs))[::-1]
+        for yi, v in zip(y, vs, strict=True):
+            d = v.get("difference")
+            lo, hi = v.get("difference_ci95") or (None, None)
+            c = VERDICT_COLOURS.get(v["verdict"], "k")
+            if d is None:
+                continue
+            if lo is not None and hi is not None:
+                ax.plot([lo, hi], [yi, yi], color=c, lw=2.2, solid_capstyle="butt")
+            ax.plot([d], [yi], "o", color=c, ms=7)
+            flag = " *" if _flipped(v) else ""
+            ax.annotate(f"{v['verdict']}{flag}, {fmt_pct(v['relative_change'])}", (d, yi),
+                        xytext=(0, 7), textcoords="offset points", ha="center", fontsize=8.5,
+                        color=c)  # fmt: skip
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.set_yticks(y, [_verdict_label(v, spec) for v in vs])
+        ax.set_ylim(-0.7, len(vs) - 0.2)
+        lib = get_metric(metric).lower_is_better
+        better = "" if lib is None else (" (lower is better)" if lib else " (higher is better)")
+        ax.set_title(f"{attr}: {metric}{better}", fontsize=10)
+        ax.set_xlabel(f"\u0394 {metric} {_unit(unit)}", fontsize=9)
+        ax.margins(x=0.25)
+    for ax in axes[len(attrs) :]:
+        ax.set_visible(False)
+    others = ", ".join(c for c in spec.configurations if c != spec.reference)
+    return figure(
+        fig,
+        f"Effect of {others} against {spec.reference} per attribute and driver: mean paired "
+        "difference in the metric's unit with its confidence interval, zero line",
+        f"Dot: mean paired difference ({others} \u2212 {spec.reference}, same seeds); bar: "
+        f"paired bootstrap {fmt_num(100 * spec.confidence, 'g')} % CI; label: verdict and "
+        "relative change of the mean. A verdict is 'unchanged' when the CI of the relative "
+        "change contains zero. The campaign declares no perceptibility threshold for these "
+        "metrics, so no perceptibility band is drawn.",
+    )
+
+
+def _verdict_table(spec: CampaignSpec, summary: dict[str, Any]):
+    others = [c for c in spec.configurations if c != spec.reference]
+    one = len(others) == 1
+    conf = fmt_num(100 * spec.confidence, "g")
+    head = [
+        "attribute\nmetric",
+        "driver",
+        f"{spec.reference} mean",
+        f"{others[0]} mean" if one else "configuration mean",
+        f"\u0394 [{conf} % CI]",
+        f"relative change [{conf} % CI]",
+        "pairs",
+        "verdict",
+    ]
+    if not one:
+        head.insert(1, "configuration")
+    rows = []
+    for v in summary["verdicts"]:
+        u = v.get("unit") or get_metric(v["metric"]).unit
+        dci = v.get("difference_ci95") or (None, None)
+        ci = v["ci95"]
+        row = [
+            f"{v['attribute']}\n{v['metric']}", v["driver"],
+            num(fmt_num(v.get("reference_mean"), unit=u)), num(fmt_num(v.get("mean"), unit=u)),
+            num(f"{fmt_num(v.get('difference'), '+.3g', u)}\n{fmt_ci(*dci, '+.3g')}"),
+            num(f"{fmt_pct(v['relative_change'])}\n{fmt_ci(ci[0], ci[1], '+.1f', pct=True)}"),
+            v["n_pairs"], Cell(v["verdict"] + (" *" if _flipped(v) else ""), v["verdict"]),
+        ]  # fmt: skip
+        if not one:
+            row.insert(1, v["configuration"])
+        rows.append(row)
+    return table(head, rows)
+
+
+def _flipped(v: dict[str, Any]) -> bool:
+    """The relative change and the difference have opposite signs: the reference mean is
+    negative, so mean(cfg)/mean(ref) - 1 falls when the metric rises."""
+    d, r = v.get("difference"), v.get("relative_change")
+    return d is not None and r is not None and d * r < 0
+
+
+def _flipped_note(summary: dict[str, Any]):
+    bad = [v for v in summary["verdicts"] if _flipped(v)]
+    if not bad:
+        return None
+    names = ", ".join(
+        f"{v['attribute']} ({v['driver']}, {v['metric']}: {v['reference']} mean "
+        f"{fmt_num(v.get('reference_mean'), unit=v.get('unit', ''))})"
+        for v in bad
+    )
+    return Text(
+        f"* The reference mean is negative for {names}: there the relative change has the "
+        "opposite sign of the difference \u0394, and the verdict, which follows the relative "
+        "change, reads the metric's direction backwards. Judge these rows by \u0394.",
+        "banner",
+    )
+
+
+def _claims_table(summary: dict[str, Any]):
+    drivers = claim_drivers(summary["claims"])
+    head = ("attribute", "seed: four drivers (subjective)", *drivers)
+    rows = [
+        [c["attribute"], Cell(c["seed_subjective"], c["seed_subjective"])]
+        + [Cell(c.get(d, MISSING), c.get(d, "")) for d in drivers]
+        for c in summary["claims"]
+    ]
+    return table(head, rows)
+
+
+def _paired_figs(spec: CampaignSpec, summary: dict[str, Any], per_seed: dict) -> list:
+    """Per attribute: the values of every seed per configuration (paired seeds joined) and
+    the paired differences, on axes that start where the data are (not at zero)."""
+    blocks = []
+    colours = _colours(spec)
+    others = [c for c in spec.configurations if c != spec.reference]
+    conf = fmt_num(100 * spec.confidence, "g")
+    for attr, vs in spec.verdicts.items():
+        metric, scenario = vs.metric, vs.scenario
+        unit = get_metric(metric).unit
+        drivers = spec.scenarios[scenario].drivers or list(spec.drivers)
+        fig = new_figure(10, 3.6)
+        ax1, ax2 = fig.subplots(1, 2, width_ratios=(1.35, 1))
+        ncfg = len(spec.configurations)
+        for di, drv in enumerate(drivers):
+            base = di * (ncfg + 1)
+            seeds = sorted(set().union(*(per_seed.get((c, drv, scenario, metric), {}).keys()
+                                         for c in spec.configurations)))  # fmt: skip
+            vals = np.array([[per_seed.get((c, drv, scenario, metric), {}).get(s, np.nan)
+                              for c in spec.configurations] for s in seeds])  # fmt: skip
+            xs = base + np.arange(ncfg)
+            for row in vals:  # one line per seed: the pairing
+                ax1.plot(xs, row, color="0.75", lw=0.8, zorder=1)
+            for ci, cfg in enumerate(spec.configurations):
+                m = next((r for r in summary["metrics"] if r["configuration"] == cfg
+                          and r["driver"] == drv and r["scenario"] == scenario
+                          and r["metric"] == metric), None)  # fmt: skip
+                if vals.size:
+                    ax1.plot(np.full(len(seeds), xs[ci]), vals[:, ci], "o", ms=4,
+                             color=colours[cfg], alpha=0.6, zorder=2)  # fmt: skip
+                if m and m["mean"] is not None:
+                    lo, hi = m["ci95"]
+                    if lo is not None and hi is not None:
+                        ax1.plot([xs[ci] + 0.22] * 2, [lo, hi], color=colours[cfg], lw=2)
+                    ax1.plot([xs[ci] + 0.22], [m["mean"]], "D", ms=6, color=colours[cfg],
+                             label=cfg if di == 0 else None)  # fmt: skip
+        ticks = [di * (ncfg + 1) + (ncfg - 1) / 2 for di in range(len(drivers))]
+        ax1.set_xticks(ticks, drivers)
+        ax1.set_xlim(-0.6, len(drivers) * (ncfg + 1) - 1.4)
+        ax1.set_ylabel(f"{metric} {_unit(unit)}")
+        ax1.set_title(f"{attr}: {metric}, every seed", fontsize=10)
+        ax1.legend(fontsize=8, loc="best")
+        # paired differences
+        labels, k = [], 0
+        for drv in drivers:
+            for cfg in others:
+                ref = per_seed.get((spec.reference, drv, scenario, metric), {})
+                cur = per_seed.get((cfg, drv, scenario, metric), {})
+                d = np.array([cur[s] - ref[s] for s in sorted(set(ref) & set(cur))])
+                d = d[np.isfinite(d)]
+                jitter = np.linspace(-0.12, 0.12, d.size) if d.size > 1 else np.zeros(d.size)
+                ax2.plot(k + jitter, d, "o", ms=4, color=colours[cfg], alpha=0.6)
+                v = next((v for v in summary["verdicts"] if v["attribute"] == attr
+                          and v["driver"] == drv and v["configuration"] == cfg), None)  # fmt: skip
+                if v and v.get("difference") is not None:
+                    c = VERDICT_COLOURS.get(v["verdict"], "k")
+                    lo, hi = v.get("difference_ci95") or (None, None)
+                    if lo is not None and hi is not None:
+                        ax2.plot([k + 0.3] * 2, [lo, hi], color=c, lw=2)
+                    ax2.plot([k + 0.3], [v["difference"]], "D", ms=6, color=c)
+                labels.append(drv if len(others) == 1 else f"{drv}\n{cfg}")
+                k += 1
+        ax2.axhline(0.0, color="k", lw=0.8)
+        ax2.set_xticks(range(len(labels)), labels)
+        ax2.set_xlim(-0.6, len(labels) - 0.2)
+        ax2.set_ylabel(f"\u0394 {metric} {_unit(unit)}")
+        ax2.set_title(f"paired difference ({', '.join(others)} \u2212 {spec.reference})",
+                      fontsize=10)  # fmt: skip
+        blocks.append(
+            figure(
+                fig,
+                f"{attr}: {metric} in {_unit(unit)} of every seed per configuration and driver, "
+                "and the paired differences per seed against the reference with zero line",
+                f"Left: one dot per seed, grey lines join the same seed (common random "
+                f"numbers); diamond and bar: mean and {conf} % bootstrap CI over seeds. The "
+                f"axis spans the data, not zero. Right: paired differences per seed; diamond "
+                f"and bar: mean difference and its {conf} % CI, coloured by the verdict.",
+            )
+        )
+    return blocks
+
+
+# -- traces, spectra, on-centre -------------------------------------------------------------
+def _trace_figs(spec: CampaignSpec, traces: dict) -> list:
+    blocks = []
+    colours = _colours(spec)
     for label, sc in spec.scenarios.items():
         if sc.scenario == "weave":
             continue
         for drv in sc.drivers or list(spec.drivers):
-            fig = _figure(9, 3.0)
-            ax1, ax2 = fig.add_subplot(121), fig.add_subplot(122)
+            fig = new_figure(10, 3.3)
+            ax1, ax2 = fig.subplots(1, 2)
             for cfg in spec.configurations:
                 tr = traces.get((label, cfg, drv))
                 if tr is None:
                     continue
                 keep = tr["t"] <= 20.0
-                ax1.plot(tr["t"][keep], np.degrees(tr["delta_sw"][keep]), lw=0.8, label=cfg)
-                ax2.plot(tr["t"][keep], np.degrees(tr["r"][keep]), lw=0.8, label=cfg)
-            ax1.set_title(f"{label}, {drv}: steering-wheel angle, deg", fontsize=9)
-            ax2.set_title("yaw rate, deg/s", fontsize=9)
+                kw = dict(lw=0.8, label=cfg, color=colours[cfg])
+                ax1.plot(tr["t"][keep], np.degrees(tr["delta_sw"][keep]), **kw)
+                ax2.plot(tr["t"][keep], np.degrees(tr["r"][keep]), **kw)
+            ax1.set_ylabel("steering-wheel angle [deg]")
+            ax2.set_ylabel("yaw rate [deg/s]")
+            ax1.set_title(f"{label}, {drv}: steering-wheel angle", fontsize=10)
+            ax2.set_title(f"{label}, {drv}: yaw rate", fontsize=10)
             for ax in (ax1, ax2):
-                ax.set_xlabel("t, s", fontsize=8)
-                ax.legend(fontsize=7)
-            parts.append(_png(fig))
-    return "\n".join(parts)
+                ax.set_xlabel("t [s]")
+                ax.legend(fontsize=8, loc="upper right")
+            blocks.append(
+                figure(
+                    fig,
+                    f"{label}, driver {drv}: steering-wheel angle in deg and yaw rate in deg/s "
+                    "against time in s, one line per configuration",
+                    "First seed (the same road and wind for every configuration), first 20 s.",
+                )
+            )
+    return blocks
 
 
-def _psd_figs(spec: CampaignSpec, traces: dict) -> str:
-    label = next((k for k, s in spec.scenarios.items() if s.scenario != "weave"), None)
-    if label is None:
-        return ""
-    drv = (spec.scenarios[label].drivers or list(spec.drivers))[0]
-    fig = _figure(9, 3.0)
-    axes = fig.add_subplot(121), fig.add_subplot(122)
-    for cfg in spec.configurations:
-        tr = traces.get((label, cfg, drv))
-        if tr is None:
+def _psd_figs(spec: CampaignSpec, psds: dict) -> list:
+    blocks = []
+    colours = _colours(spec)
+    for label, sc in spec.scenarios.items():
+        if sc.scenario == "weave":
             continue
-        fs = 1.0 / float(np.median(np.diff(tr["t"])))
-        for ax, ch, name in ((axes[0], "M_z_aero", "yawing"), (axes[1], "M_x_aero", "rolling")):
-            f, p = welch(tr[ch].astype(float), fs=fs, nperseg=min(2048, tr[ch].size))
-            ax.loglog(f[1:], p[1:], lw=0.9, label=cfg)
-            ax.set_title(f"aero {name} moment PSD, (N m)^2/Hz", fontsize=9)
-            ax.set_xlabel("f, Hz", fontsize=8)
-    for ax in axes:
-        ax.legend(fontsize=7)
-    return _png(fig)
+        runs = {cfg: psds.get((label, cfg), []) for cfg in spec.configurations}
+        if not any(runs.values()):
+            continue
+        fig = new_figure(10, 3.6)
+        axes = fig.subplots(1, 2)
+        counts = []
+        for cfg, rs in runs.items():
+            if not rs:
+                continue
+            f = rs[0]["f"]
+            rs = [r for r in rs if r["f"].shape == f.shape]
+            counts.append(
+                f"{cfg}: {len(rs)} runs ({_n(len({r['seed'] for r in rs}), 'seed')}, "
+                f"{_n(len({r['driver'] for r in rs}), 'driver')})"
+            )
+            for ax, ch in zip(axes, ("M_z_aero", "M_x_aero"), strict=True):
+                p = np.array([r[ch] for r in rs])
+                ax.loglog(f[1:], p.mean(axis=0)[1:], lw=1.1, color=colours[cfg], label=cfg)
+                if len(rs) > 1:
+                    ax.fill_between(f[1:], p.min(axis=0)[1:], p.max(axis=0)[1:],
+                                    color=colours[cfg], alpha=0.15, lw=0)  # fmt: skip
+        for ax, name in zip(axes, ("yawing", "rolling"), strict=True):
+            ax.set_xlabel("f [Hz]")
+            ax.set_ylabel(f"PSD of the aero {name} moment [(N m)\u00b2/Hz]")
+            ax.set_title(f"{label}: aero {name} moment", fontsize=10)
+            ax.legend(fontsize=8)
+        seg = int(rs[0]["segments"]) if "segments" in rs[0] else None
+        nper = 2 * (len(f) - 1)
+        fs = 2 * f[-1]
+        blocks.append(
+            figure(
+                fig,
+                f"{label}: power spectral density of the aero yawing and rolling moments in "
+                "(N m)^2/Hz against frequency in Hz, mean over runs per configuration",
+                f"Welch (Hann, {nper / fs:.3g} s segments, 50 % overlap"
+                + (f", {seg} per run" if seg else "")
+                + "), averaged over every run of the scenario: "
+                + "; ".join(counts)
+                + ". Shaded: the range over runs.",
+            )
+        )
+    return blocks
 
 
-def _loop_figs(spec: CampaignSpec, traces: dict) -> str:
-    parts = []
+def _loop_figs(spec: CampaignSpec, traces: dict) -> list:
+    blocks = []
+    colours = _colours(spec)
     for label, sc in spec.scenarios.items():
         if sc.scenario != "weave":
             continue
         drv = (sc.drivers or list(spec.drivers))[0]
-        fig = _figure(9, 3.2)
-        ax1, ax2 = fig.add_subplot(121), fig.add_subplot(122)
+        fig = new_figure(10, 3.8)
+        ax1, ax2 = fig.subplots(1, 2)
         for cfg in spec.configurations:
             tr = traces.get((label, cfg, drv))
             if tr is None:
                 continue
             keep = tr["t"] > 10.0
-            ax1.plot(tr["a_y"][keep] / 9.80665, tr["T_sw"][keep], lw=0.8, label=cfg)
-            ax2.plot(np.degrees(tr["delta_sw"][keep]), tr["T_sw"][keep], lw=0.8, label=cfg)
-        ax1.set_xlabel("a_y, g", fontsize=8)
-        ax1.set_ylabel("T_sw, N m", fontsize=8)
-        ax1.set_title(f"{label}: torque vs lateral acceleration", fontsize=9)
-        ax2.set_xlabel("SWA, deg", fontsize=8)
-        ax2.set_title("torque vs steering-wheel angle", fontsize=9)
+            kw = dict(lw=0.8, label=cfg, color=colours[cfg])
+            ax1.plot(tr["a_y"][keep] / 9.80665, tr["T_sw"][keep], **kw)
+            ax2.plot(np.degrees(tr["delta_sw"][keep]), tr["T_sw"][keep], **kw)
+        ax1.set_xlabel("lateral acceleration a_y [g]")
+        ax2.set_xlabel("steering-wheel angle [deg]")
         for ax in (ax1, ax2):
-            ax.legend(fontsize=7)
-        parts.append(_png(fig))
-    return "\n".join(parts)
-
-
-def _verdict_table(summary: dict[str, Any]) -> str:
-    head = (
-        "attribute",
-        "configuration",
-        "reference",
-        "driver",
-        "metric",
-        "relative change",
-        "95 % CI",
-        "pairs",
-        "verdict",
-    )
-    rows = []
-    for v in summary["verdicts"]:
-        ci = v["ci95"]
-        rows.append(
-            f'<tr><td class="l">{v["attribute"]}</td><td class="l">{v["configuration"]}</td>'
-            f'<td class="l">{v["reference"]}</td><td class="l">{v["driver"]}</td>'
-            f'<td class="l">{v["metric"]}</td><td>{_pct(v["relative_change"])}</td>'
-            f"<td>[{_pct(ci[0])}, {_pct(ci[1])}]</td><td>{v['n_pairs']}</td>"
-            f'<td class="{v["verdict"]}">{v["verdict"]}</td></tr>'
+            ax.set_ylabel("steering-wheel torque [N m]")
+            ax.legend(fontsize=8, loc="upper left")
+        ax1.set_title(f"{label}, {drv}: torque vs lateral acceleration", fontsize=10)
+        ax2.set_title(f"{label}, {drv}: torque vs steering-wheel angle", fontsize=10)
+        blocks.append(
+            figure(
+                fig,
+                f"{label}: steering-wheel torque in N m against lateral acceleration in g and "
+                "against steering-wheel angle in deg, one loop per configuration",
+                "ISO 13674-1 weave, first seed, after the first 10 s (settled).",
+            )
         )
-    return _table(head, rows)
+    return blocks
 
 
-def _pct(v: Any) -> str:
-    return "-" if v is None or not np.isfinite(v) else f"{100 * v:+.1f} %"
-
-
-def _table(head: tuple[str, ...], rows: list[str]) -> str:
-    th = "".join(f'<th class="l">{h}</th>' for h in head)
-    return f"<table><tr>{th}</tr>{''.join(rows)}</table>"
-
-
-def _claims_table(summary: dict[str, Any]) -> str:
-    drivers = claim_drivers(summary["claims"])
-    head = ("attribute", "seed: four drivers (subjective)", *drivers)
-    rows = []
-    for c in summary["claims"]:
-        cells = "".join(f'<td class="{c.get(d, "")}">{c.get(d, "-")}</td>' for d in drivers)
-        rows.append(
-            f'<tr><td class="l">{c["attribute"]}</td>'
-            f'<td class="{c["seed_subjective"]}">{c["seed_subjective"]}</td>{cells}</tr>'
-        )
-    return _table(head, rows)
-
-
-def _metric_table(summary: dict[str, Any]) -> str:
-    head = (
-        "scenario",
-        "driver",
-        "metric",
-        "unit",
-        "configuration",
-        "mean",
-        "95 % CI",
-        "n",
-        "terminated",
-    )
-    rows = []
+# -- all metrics ----------------------------------------------------------------------------
+def _metric_table(spec: CampaignSpec, summary: dict[str, Any]):
+    """One row per (scenario, driver, metric): the reference beside each configuration,
+    with the difference of the means and its ratio to the reference mean."""
+    ref = spec.reference
+    others = [c for c in spec.configurations if c != ref]
+    by: dict[tuple, dict[str, dict]] = {}
     for m in summary["metrics"]:
-        ci = m["ci95"]
-        rows.append(
-            f'<tr><td class="l">{m["scenario"]}</td><td class="l">{m["driver"]}</td>'
-            f'<td class="l">{m["metric"]}</td><td class="l">{html.escape(m["unit"])}</td>'
-            f'<td class="l">{m["configuration"]}</td><td>{_fmt(m["mean"])}</td>'
-            f"<td>[{_fmt(ci[0])}, {_fmt(ci[1])}]</td><td>{m['n']}</td>"
-            f"<td>{m['terminated']}</td></tr>"
-        )
-    return _table(head, rows)
+        by.setdefault((m["scenario"], m["driver"], m["metric"]), {})[m["configuration"]] = m
+    head = ["scenario\ndriver", "metric\n[unit]", f"{ref}\nmean [95 % CI]"]
+    for c in others:
+        head += [f"{c}\nmean [95 % CI]", f"\u0394\n{c} \u2212 {ref}", "\u0394\nrelative"]
+    head += ["n", "terminated"]
+    order = {s: i for i, s in enumerate(spec.scenarios)}
+    rows = []
+    keys = sorted(by, key=lambda k: (order.get(k[0], len(order)), k[1], k[2]))
+    for sc, drv, metric in keys:
+        cfgs = by[(sc, drv, metric)]
+        any_m = next(iter(cfgs.values()))
+        u = any_m["unit"]
+
+        def mci(m: dict | None, u: str = u) -> Cell:
+            if m is None:
+                return num(MISSING)
+            return num(f"{fmt_num(m['mean'])}\n{fmt_ci(*m['ci95'])}")
+
+        r = cfgs.get(ref)
+        row: list[Any] = [f"{sc}\n{drv}", f"{metric}\n{_unit(u)}", mci(r)]
+        for c in others:
+            m = cfgs.get(c)
+            row.append(mci(m))
+            if r is None or m is None or r["mean"] is None or m["mean"] is None:
+                row += [num(MISSING), num(MISSING)]
+                continue
+            d = m["mean"] - r["mean"]
+            rel = d / r["mean"] if r["mean"] != 0 else None
+            row += [num(fmt_num(d, "+.4g")), num(fmt_pct(rel))]
+        row.append(num("\u00a0/\u00a0".join(str(cfgs[c]["n"]) for c in spec.configurations
+                                         if c in cfgs)))  # fmt: skip
+        row.append(num("\u00a0/\u00a0".join(str(cfgs[c]["terminated"])
+                                         for c in spec.configurations if c in cfgs)))  # fmt: skip
+        rows.append(row)
+    return table(head, rows)
 
 
 def render_report(
     spec: CampaignSpec, summary: dict[str, Any], out_dir: Path, info: dict[str, Any]
 ) -> str:
     """The report page as a string (``summary`` is the summary.json document)."""
+    out_dir = Path(out_dir)
     traces = _traces(out_dir)
-    meta = "".join(f"<li>{html.escape(k)}: {html.escape(str(v))}</li>" for k, v in info.items())
-    return f"""<!DOCTYPE html><html><head><meta charset="utf-8">
-<title>aerohandling evaluation: {html.escape(spec.name)}</title><style>{_CSS}</style></head><body>
-<h1>aerohandling evaluation: {html.escape(spec.name)}</h1>
-<p>{html.escape(spec.description)}</p><ul>{meta}</ul>
-<h2>Verdicts against {html.escape(spec.reference)}</h2>
-<p class="note">Paired by seed (common random numbers); relative change of the mean with a
-paired bootstrap {int(100 * spec.confidence)} % CI; <em>unchanged</em> whenever the CI contains
-zero. Metrics per attribute were declared in the campaign file before the run.</p>
-{_verdict_table(summary)}
-<h2>Claims: the seed's track test beside the framework</h2>
-<p class="note">Seed §4.2.3: four experienced drivers rated the combi-lamp VG better than
-baseline on every attribute at 120 km/h. Columns on the right: the framework's objective verdict
-per driver model.</p>
-{_claims_table(summary)}
-<h2>Verdict metrics</h2>{_bars(spec, summary)}
-<h2>Steering and yaw-rate traces (first seed, first 20 s)</h2>{_trace_figs(spec, traces)}
-<h2>Aero moments per configuration</h2>{_psd_figs(spec, traces)}
-<h2>On-centre (ISO 13674-1 weave)</h2>{_loop_figs(spec, traces)}
-<h2>All metrics</h2>{_metric_table(summary)}
-</body></html>"""
+    conf = fmt_num(100 * spec.confidence, "g")
+    page = Page(f"aerohandling evaluation: {spec.name}", _lead(spec, summary, info))
+    page.section(
+        f"Verdicts against {spec.reference}",
+        Text(
+            f"Paired by seed (common random numbers). \u0394: mean paired difference in the "
+            f"metric's unit with a paired bootstrap {conf} % CI; relative change: ratio of the "
+            f"means minus one with its paired bootstrap {conf} % CI. The verdict is "
+            "'unchanged' whenever the relative-change CI contains zero. Metrics per attribute "
+            "were declared in the campaign file before the run.",
+            "note",
+        ),
+        _verdict_plot(spec, summary),
+        _verdict_table(spec, summary),
+        _flipped_note(summary),
+    )
+    page.section(
+        "Claims: the seed's track test beside the framework",
+        Text(
+            "Seed \u00a74.2.3: four experienced drivers rated the combi-lamp VG better than "
+            "baseline on every attribute at 120 km/h. Columns on the right: the framework's "
+            "objective verdict per driver model.",
+            "note",
+        ),
+        _claims_table(summary),
+    )
+    paired = _paired_figs(spec, summary, _per_seed(spec, out_dir))
+    page.section("Verdict metrics, seed by seed", *paired)
+    trace_blocks = _trace_figs(spec, traces)
+    if trace_blocks:
+        page.section("Steering and yaw-rate traces", *trace_blocks)
+    psd_blocks = _psd_figs(spec, _aero_psds(out_dir))
+    page.section(
+        "Aero moments per configuration",
+        *(psd_blocks or [Text(NO_PSD, "note")]),
+    )
+    loop_blocks = _loop_figs(spec, traces)
+    if loop_blocks:
+        page.section("On-centre (ISO 13674-1 weave)", *loop_blocks)
+    page.section(
+        "All metrics",
+        Text(
+            f"Mean over seeds with its {conf} % bootstrap CI per configuration, side by side; "
+            f"\u0394: difference of the means (in the metric's unit) and its ratio to the "
+            f"{spec.reference} mean. n and terminated: per configuration, in the order "
+            f"{' / '.join(spec.configurations)}.",
+            "note",
+        ),
+        _metric_table(spec, summary),
+    )
+    return render_page(page)

@@ -37,12 +37,32 @@ from .store import ResultStore, RunKey, RunResult
 
 BACKENDS = ("inline", "pool", "ray")
 TRACE_CHANNELS = ("t", "y", "r", "a_y", "delta_sw", "T_sw", "M_z_aero", "M_x_aero", "F_y_aero")
+AERO_PSD_CHANNELS = ("M_z_aero", "M_x_aero")
+AERO_PSD_SEGMENT_S = 10.0  # s: Welch segments of about 10 s resolve 0.1 Hz (St ~ 0.005)
 
 
 @dataclass(frozen=True)
 class RunOutput:
     result: RunResult
     trace: dict[str, np.ndarray] | None
+    aero_psd: dict[str, np.ndarray] | None = None
+
+
+def aero_psd(signals: dict[str, np.ndarray], fs: float) -> dict[str, np.ndarray]:
+    """Welch PSD ((N m)^2/Hz, one-sided, Hann, 50 % overlap) of the aero yawing and rolling
+    moments of one run, with ``f`` (Hz) and ``segments`` (how many Welch segments): every run
+    keeps this, so the report can average spectra over seeds (one run's is too noisy)."""
+    from scipy.signal import welch
+
+    n = int(signals[AERO_PSD_CHANNELS[0]].size)
+    nper = min(n, 2 ** int(np.round(np.log2(max(AERO_PSD_SEGMENT_S * fs, 16)))))
+    out: dict[str, np.ndarray] = {}
+    for ch in AERO_PSD_CHANNELS:
+        f, p = welch(np.asarray(signals[ch], float), fs=fs, nperseg=nper)
+        out[ch] = p
+    out["f"] = f
+    out["segments"] = np.array(1 + max(0, (n - nper) // (nper // 2)))
+    return out
 
 
 def metric_names_for(spec: CampaignSpec, scenario_label: str) -> list[str]:
@@ -91,7 +111,7 @@ def _execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> Ru
         extra["driver_diagnostics"] = dict(driver.diagnostics())
     result = RunResult(key, metrics, rec.terminated, rec.steps, time.perf_counter() - t0, extra)
     trace = {c: rec.signals[c].astype(np.float32) for c in TRACE_CHANNELS} if keep_trace else None
-    return RunOutput(result, trace)
+    return RunOutput(result, trace, aero_psd(rec.signals, rec.fs))
 
 
 def _trace_path(out_dir: Path, key: RunKey) -> Path:
@@ -104,6 +124,12 @@ def _save_trace(out_dir: Path, key: RunKey, trace: dict[str, np.ndarray]) -> Non
     atomic_write(
         _trace_path(out_dir, key), lambda fh: np.savez_compressed(fh, **trace), binary=True
     )
+
+
+def aero_psd_path(out_dir: Path, key: RunKey) -> Path:
+    """``traces/aero_psd/<scenario>__<configuration>__<driver>__<seed>.npz``."""
+    cfg = quote(key.configuration, safe="")
+    return out_dir / "traces" / "aero_psd" / f"{key.scenario}__{cfg}__{key.driver}__{key.seed}.npz"
 
 
 def run_campaign(
@@ -133,6 +159,9 @@ def run_campaign(
         store.write_run(out.result)
         if out.trace is not None:
             _save_trace(out_dir, out.result.key, out.trace)
+        if out.aero_psd is not None:
+            k, psd = out.result.key, out.aero_psd
+            atomic_write(aero_psd_path(out_dir, k), lambda fh: np.savez(fh, **psd), binary=True)
         counts["ran"] += 1
         counts["terminated"] += int(out.result.terminated)
         if bar is not None:

@@ -58,6 +58,13 @@ class Verdict:
     ci95: tuple[float, float]
     scenario: str
     n_pairs: int
+    # the same comparison in the metric's unit: means over the paired seeds and the mean
+    # paired difference (configuration - reference) with its bootstrap CI
+    unit: str = ""
+    reference_mean: float = float("nan")
+    mean: float = float("nan")
+    difference: float = float("nan")
+    difference_ci95: tuple[float, float] = (float("nan"), float("nan"))
 
 
 def _rng() -> np.random.Generator:
@@ -167,12 +174,10 @@ def summarise(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
                 seeds = sorted(set(ref) & set(cur))
                 if not seeds:
                     continue
-                change, lo, hi = paired_relative_change(
-                    np.array([ref[s] for s in seeds]),
-                    np.array([cur[s] for s in seeds]),
-                    spec.bootstrap,
-                    spec.confidence,
-                )
+                x, y = np.array([ref[s] for s in seeds]), np.array([cur[s] for s in seeds])
+                change, lo, hi = paired_relative_change(x, y, spec.bootstrap, spec.confidence)
+                ok = np.isfinite(x) & np.isfinite(y)
+                diff, dlo, dhi = mean_ci(y[ok] - x[ok], spec.bootstrap, spec.confidence)
                 verdicts.append(
                     Verdict(
                         attr,
@@ -185,6 +190,11 @@ def summarise(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
                         (lo, hi),
                         vs.scenario,
                         len(seeds),
+                        get_metric(vs.metric).unit,
+                        float(np.mean(x[ok])) if ok.any() else float("nan"),
+                        float(np.mean(y[ok])) if ok.any() else float("nan"),
+                        diff,
+                        (dlo, dhi),
                     )
                 )
     claims = []
