@@ -26,6 +26,7 @@ from functools import cached_property
 import numpy as np
 
 from aerohandling.aero_models.transient import TransientAeroModel, TransientAeroParams
+from aerohandling.core.report import P_FLOOR
 from aerohandling.measurements.bundle import Bundle, BundleError
 
 from .core import (
@@ -1068,10 +1069,13 @@ class ForcedSession:
             for f in forcing:
                 by_m.setdefault(dict(f.extra).get("motion", "?"), set()).add(f.run)
             ndyn = {m: len(motion_runs(self.data, m)) for m in by_m}
+            p_min = min(f.p_value for f in forcing)
+            # a p-value the float rounded to 0 is below 1e-16, not 0
+            p_txt = f"{p_min:.1e}" if p_min >= P_FLOOR else f"< {P_FLOOR:.0e}"
             bits.append(
                 "harmonic Wald tests (HAC, Holm) reject in "
                 + ", ".join(f"{len(v)}/{ndyn[m]} {m} runs" for m, v in sorted(by_m.items()))
-                + f" (smallest p {min(f.p_value for f in forcing):.1e})"
+                + f" (smallest p {p_txt})"
             )
         motion = {"z": "heave", "theta": "pitch"}.get(t.target.split(":")[0])
         if (
@@ -1178,17 +1182,16 @@ def _runs_for_figures(data: ForcedOscillationData, motion: str, n: int = 3) -> l
     return [idx[i] for i in sorted(set(pick))]
 
 
+INPUT_LABEL = {"z": ("z/L", "[-]"), "theta": ("theta", "[rad]")}  # the model's inputs
+
+
 def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
-    import matplotlib
+    from aerohandling.core.report import figure, new_figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    from .report import fig_png
     from .stats import pooled_acf, pooled_psd
 
     d = session.data
-    figs = []
+    figs: list[Figure] = []
     stages = [("baseline", result.base)]
     fits = dict(result.base)
     for s in result.steps:
@@ -1197,9 +1200,11 @@ def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
         stages.append((f"+{s.term.effect}[{s.term.channel}]", fits))
     final = result.final
     colors = ["tab:red", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink"]
+    chans = ", ".join(p.channel for p in session.problems)
 
     # 1. fits: a few cycles of the highest-frequency run of each motion
-    fig, axes = plt.subplots(2, 2, figsize=(11, 6), squeeze=False)
+    fig = new_figure(10, 6.4)
+    axes = fig.subplots(2, 2, squeeze=False)
     for col, motion in enumerate(("heave", "pitch")):
         idx = motion_runs(d, motion)
         if not idx:
@@ -1215,22 +1220,28 @@ def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
             )
             ax.plot(run.t[:n], final[p.channel].prediction[ri][:n], "b-", lw=1.2, label="final")
             ax.set_title(f"{p.channel}, {motion} {run.f_hz:g} Hz, U = {run.U:g} m/s", fontsize=10)
-            ax.set_xlabel("t (s)")
+            ax.set_xlabel("t [s]")
+            ax.set_ylabel(f"{p.channel} [-]")
             ax.legend(fontsize=7)
-    figs.append(("Fits", fig_png(fig), "Three cycles of the highest-frequency run of each motion."))
+    figs.append((
+        "Fits",
+        figure(fig, f"Measured and modelled {chans} (dimensionless) against time in s, "
+               "highest-frequency heave and pitch runs",
+               "Three cycles of the highest-frequency run of each motion."),
+    ))  # fmt: skip
 
-    # 2. per-frequency gain and phase against f*
-    fig, axes = plt.subplots(2, 4, figsize=(14, 6), squeeze=False)
-    for pi, p in enumerate(session.problems):
+    # 2. per-frequency gain and phase against f*, one figure per channel
+    for p in session.problems:
+        fig = new_figure(10, 6.4)
+        axes = fig.subplots(2, 2, squeeze=False)
         y = p.observations()
         for mi, motion in enumerate(("heave", "pitch")):
             idx = motion_runs(d, motion)
             if not idx:
                 continue
-            col = 2 * pi + mi
             fst = np.array([d.runs[i].f_hz * d.L / d.runs[i].U for i in idx])
             h = np.array([frf(d.runs[i], y[i]) for i in idx])
-            axg, axp = axes[0][col], axes[1][col]
+            axg, axp = axes[0][mi], axes[1][mi]
             axg.plot(fst, np.abs(h), "ko", ms=4, label="data")
             axp.plot(fst, np.degrees(np.angle(h)), "ko", ms=4)
             for si, (name, fs_) in enumerate(stages):
@@ -1238,22 +1249,27 @@ def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
                 o = np.argsort(fst)
                 axg.plot(fst[o], np.abs(hm)[o], "-", color=colors[si % len(colors)], label=name)
                 axp.plot(fst[o], np.degrees(np.angle(hm))[o], "-", color=colors[si % len(colors)])
-            inp = "z/L" if motion == "heave" else "theta"
-            axg.set_title(f"{p.channel} / {inp}", fontsize=10)
-            axp.set_xlabel("f* = f L / U")
-            axg.set_ylabel("gain")
-            axp.set_ylabel("phase (deg)")
-            axg.legend(fontsize=6)
-    figs.append(
-        (
-            "Per-frequency gain and phase",
-            fig_png(fig),
-            "Least-squares sine fits (with harmonics) of each run; lines: each model of the loop.",
-        )
-    )
+            inp, unit = INPUT_LABEL[MOTION_INPUT[motion]]
+            per = "[-]" if unit == "[-]" else "[1/rad]"
+            axg.set_title(f"{p.channel} / {inp} ({motion})", fontsize=10)
+            axp.set_xlabel("f* = f L / U [-]")
+            axg.set_xlabel("f* = f L / U [-]")
+            axg.set_ylabel(f"gain |{p.channel} / {inp}| {per}")
+            axp.set_ylabel("phase [deg]")
+            axg.legend(fontsize=7)
+        figs.append((
+            f"Per-frequency gain and phase: {p.channel}",
+            figure(fig, f"Gain and phase in deg of {p.channel} over z/L (heave) and theta in rad "
+                   "(pitch) against the reduced frequency f* = f L / U, data and each model of "
+                   "the loop",
+                   "Least-squares sine fits (with harmonics) of each run; lines: each model of "
+                   "the loop."),
+        ))  # fmt: skip
 
     # 3. residual autocorrelation and residual-input cross-correlation
-    fig, axes = plt.subplots(2, len(session.problems), figsize=(11, 6), squeeze=False)
+    ms_per = 1000.0 / d.fs
+    fig = new_figure(10, 6.4)
+    axes = fig.subplots(2, len(session.problems), squeeze=False)
     for pi, p in enumerate(session.problems):
         for name, f_, dg, c in (
             ("baseline", result.base[p.channel], result.base_diag[p.channel], "r"),
@@ -1261,21 +1277,30 @@ def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
         ):
             ac = pooled_acf(f_.white, 25)
             n = sum(w.size for w in f_.white)
-            axes[0][pi].plot(np.arange(1, 26), ac, c + "o-", ms=3, label=name)
+            axes[0][pi].plot(np.arange(1, 26) * ms_per, ac, c + "o-", ms=3, label=name)
             axes[0][pi].axhline(2.576 / np.sqrt(n), color="k", ls=":")
             axes[0][pi].axhline(-2.576 / np.sqrt(n), color="k", ls=":")
             ccf = dg.arrays["ccf"]
-            axes[1][pi].plot(np.arange(-25, 26), ccf, c + "o-", ms=3, label=name)
+            axes[1][pi].plot(np.arange(-25, 26) * ms_per, ccf, c + "o-", ms=3, label=name)
             axes[1][pi].axhline(dg.arrays["ccf_bound"], color="k", ls=":")
             axes[1][pi].axhline(-dg.arrays["ccf_bound"], color="k", ls=":")
         axes[0][pi].set_title(f"{p.channel}: whitened residual ACF (99 % bounds)", fontsize=10)
         axes[1][pi].set_title(f"{p.channel}: residual-input CCF (Ljung's 99 % bounds)", fontsize=10)
-        axes[1][pi].set_xlabel("lag (samples)")
+        axes[0][pi].set_xlabel("lag [ms]")
+        axes[1][pi].set_xlabel("lag [ms]")
+        axes[0][pi].set_ylabel("autocorrelation [-]")
+        axes[1][pi].set_ylabel("cross-correlation [-]")
         axes[0][pi].legend(fontsize=7)
-    figs.append(("Residual autocorrelation and residual-input cross-correlation", fig_png(fig), ""))
+    figs.append((
+        "Residual autocorrelation and residual-input cross-correlation",
+        figure(fig, "Autocorrelation of the whitened residuals and cross-correlation of the "
+               "residuals with the input against lag in ms, baseline and final model, "
+               "with 99 % bounds"),
+    ))  # fmt: skip
 
     # 4. residual PSD
-    fig, axes = plt.subplots(1, len(session.problems), figsize=(11, 3.5), squeeze=False)
+    fig = new_figure(10, 3.8)
+    axes = fig.subplots(1, len(session.problems), squeeze=False)
     nper = max(16, 2 ** int(np.floor(np.log2(min(d.fs, min(r.n for r in d.runs))))))
     for pi, p in enumerate(session.problems):
         ax = axes[0][pi]
@@ -1287,12 +1312,21 @@ def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
             ax.semilogy(fq, ps, c, lw=0.8, label=name + " residual")
         ax.semilogy(fq, final[p.channel].noise.psd(fq), "k--", lw=1, label="noise model")
         ax.set_title(f"{p.channel}: residual PSD", fontsize=10)
-        ax.set_xlabel("f (Hz)")
+        ax.set_xlabel("f [Hz]")
+        ax.set_ylabel(f"PSD of the {p.channel} residual [1/Hz]")
         ax.legend(fontsize=7)
-    figs.append(("Residual PSD", fig_png(fig), "Welch, pooled over runs."))
+    figs.append((
+        "Residual PSD",
+        figure(fig, "Power spectral density in 1/Hz of the residuals of the baseline and final "
+               "model and of the noise model against frequency in Hz",
+               "Welch, pooled over runs."),
+    ))  # fmt: skip
 
     # 5. Lissajous curves (phase-averaged cycles)
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), squeeze=False)
+    from matplotlib.ticker import MaxNLocator
+
+    fig = new_figure(10, 6.8)
+    axes = fig.subplots(2, 3, squeeze=False)
     for row, (motion, ch) in enumerate((("heave", "CZ"), ("pitch", "CMY"))):
         p = next((q for q in session.problems if q.channel == ch), None)
         if p is None:
@@ -1309,9 +1343,19 @@ def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
             ):
                 _, v = phase_average(run, series)
                 ax.plot(np.r_[u, u[:1]], np.r_[v, v[:1]], style, lw=1, label=name)
+            label, unit = INPUT_LABEL[inp]
             ax.set_title(
-                f"{ch} vs {inp}, {run.f_hz:g} Hz (f* = {run.f_hz * d.L / run.U:.3f})", fontsize=10
+                f"{ch} vs {label}, {run.f_hz:g} Hz (f* = {run.f_hz * d.L / run.U:.3f})",
+                fontsize=10,
             )
+            ax.set_xlabel(f"{label} {unit}")
+            ax.xaxis.set_major_locator(MaxNLocator(4))
+            ax.set_ylabel(f"{ch} [-]")
             ax.legend(fontsize=7)
-    figs.append(("Lissajous curves", fig_png(fig), "Phase-averaged over all cycles of each run."))
+    figs.append((
+        "Lissajous curves",
+        figure(fig, "Phase-averaged cycles of CZ against z/L (heave) and CMY against theta in "
+               "rad (pitch), data, base and final model, three frequencies each",
+               "Phase-averaged over all cycles of each run."),
+    ))  # fmt: skip
     return figs

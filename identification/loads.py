@@ -444,17 +444,15 @@ class LoadSession:
         ]
 
     def figures(self, result: LoopResult) -> list[Figure]:
-        import matplotlib
+        from aerohandling.core.report import figure, new_figure
 
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-
-        from .report import fig_png
         from .stats import pooled_acf
 
-        figs = []
+        figs: list[Figure] = []
         d = self.data
-        fig, axes = plt.subplots(1, len(self.problems), figsize=(12, 3.5), squeeze=False)
+        n_ch = len(self.problems)
+        fig = new_figure(12, 3.8)
+        axes = fig.subplots(1, n_ch, squeeze=False)
         for k, p in enumerate(self.problems):
             ax = axes[0][k]
             f, ps, _ = pooled_psd([y - y.mean() for y in p.observations()], d.fs, 1024)
@@ -465,10 +463,18 @@ class LoadSession:
             ):
                 ax.semilogy(f, fit_.noise.psd(f), c, lw=1, label=name + " model")
             ax.set_title(p.channel)
-            ax.set_xlabel("f (Hz)")
+            ax.set_xlabel("f [Hz]")
+            ax.set_ylabel(f"PSD of {p.channel} [1/Hz]")
             ax.legend(fontsize=7)
-        figs.append(("Spectra (fits)", fig_png(fig), "Model spectra of the first speed."))
-        fig, axes = plt.subplots(1, len(self.problems), figsize=(12, 3.5), squeeze=False)
+        figs.append((
+            "Spectra (fits)",
+            figure(fig, "Power spectral density in 1/Hz of each load coefficient against "
+                   "frequency in Hz: data, baseline and final spectral model",
+                   "Model spectra of the first speed."),
+        ))  # fmt: skip
+        ms_per = 1000.0 / d.fs
+        fig = new_figure(12, 3.8)
+        axes = fig.subplots(1, n_ch, squeeze=False)
         for k, p in enumerate(self.problems):
             ax = axes[0][k]
             for name, fit_, c in (
@@ -477,13 +483,20 @@ class LoadSession:
             ):
                 ac = pooled_acf(fit_.white, 25)
                 n = sum(w.size for w in fit_.white)
-                ax.plot(np.arange(1, 26), ac, c + "o-", ms=3, label=name)
+                ax.plot(np.arange(1, 26) * ms_per, ac, c + "o-", ms=3, label=name)
                 ax.axhline(2.576 / np.sqrt(n), color="k", ls=":")
                 ax.axhline(-2.576 / np.sqrt(n), color="k", ls=":")
             ax.set_title(f"{p.channel}: whitened residual ACF (99 % bounds)", fontsize=10)
+            ax.set_xlabel("lag [ms]")
+            ax.set_ylabel("autocorrelation [-]")
             ax.legend(fontsize=7)
-        figs.append(("Residual autocorrelation", fig_png(fig), ""))
-        fig, axes = plt.subplots(1, len(self.problems), figsize=(12, 3.5), squeeze=False)
+        figs.append((
+            "Residual autocorrelation",
+            figure(fig, "Autocorrelation of the whitened residuals against lag in ms, baseline "
+                   "and final model, with 99 % bounds"),
+        ))  # fmt: skip
+        fig = new_figure(12, 3.8)
+        axes = fig.subplots(1, n_ch, squeeze=False)
         for k, p in enumerate(self.problems):
             ax = axes[0][k]
             for name, fit_, c in (
@@ -493,8 +506,14 @@ class LoadSession:
                 f, ps, _ = pooled_psd(fit_.white, d.fs, 1024)
                 ax.semilogy(f, ps, c, lw=0.8, label=name)
             ax.set_title(f"{p.channel}: whitened residual PSD", fontsize=10)
+            ax.set_xlabel("f [Hz]")
+            ax.set_ylabel("PSD of the whitened residual [1/Hz]")
             ax.legend(fontsize=7)
-        figs.append(("Residual PSD", fig_png(fig), ""))
+        figs.append((
+            "Residual PSD",
+            figure(fig, "Power spectral density in 1/Hz of the whitened residuals against "
+                   "frequency in Hz, baseline and final model"),
+        ))  # fmt: skip
         return figs
 
     def static_parameters(self) -> None:

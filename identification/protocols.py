@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from typing import Protocol, runtime_checkable
 
+from aerohandling.core.report import Figure as ReportFigure
 from aerohandling.measurements.bundle import Bundle
 
 from .core import ChannelFit, ChannelProblem, LoopResult, Step
@@ -24,8 +25,9 @@ from .core import ChannelFit, ChannelProblem, LoopResult, Step
 ParamValues = dict[str, float]
 #: 95 % intervals of the reported values that have one: name -> [lower, upper]
 ParamIntervals = dict[str, list[float]]
-#: one report figure: (title, PNG as base64 text, caption; '' for none)
-Figure = tuple[str, str, str]
+#: one report figure: (section title, the figure block: inline PNG, alt text saying what the
+#: axes show with their units, caption; ``aerohandling.core.report.figure`` builds it)
+Figure = tuple[str, ReportFigure]
 #: progress sink of the loop (one line per candidate tried), or None
 Log = Callable[[str], None] | None
 
@@ -89,7 +91,8 @@ class Session(Protocol):
         ...
 
     def figures(self, result: LoopResult) -> list[Figure]:
-        """Figures of ``report.html`` (matplotlib, Agg backend)."""
+        """Figures of ``report.html`` (``aerohandling.core.report.new_figure``: matplotlib on
+        the Agg canvas, every axis labelled with its unit)."""
         ...
 
     def static_parameters(self) -> dict | None:

@@ -6,16 +6,24 @@ Floats are rounded to 6 significant digits.
 
 from __future__ import annotations
 
-import base64
-import html
-import io
 import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from .core import ALPHA, DBIC_MAX, ChannelFit, Diagnosis, LoopResult, Step
+from aerohandling.core.report import (
+    Cell,
+    Items,
+    Page,
+    Text,
+    fmt_num,
+    fmt_p,
+    render_page,
+    table,
+)
+
+from .core import ALPHA, DBIC_MAX, Attempt, ChannelFit, Diagnosis, LoopResult, Step
 from .protocols import Session
 
 FORMAT = "aerohandling-identification/1"
@@ -111,6 +119,30 @@ def _not_identifiable(result: LoopResult) -> list[dict]:
     return out
 
 
+def _label(effect: str, channel: str, target: str | None) -> str:
+    return f"{effect} on {channel}{'/' + target if target else ''}"
+
+
+def outcome(result: LoopResult, a: Attempt) -> tuple[str, str]:
+    """What became of a candidate: ('added', why), ('not added', why) or ('rejected', the
+    acceptance rule's reason). A candidate that passed the rule is added only if it has the
+    lowest delta-BIC of its channel's round and its channel's is the lowest of all channels;
+    the others of that round are not added (the loop then re-diagnoses and tries again)."""
+    if any(s.term is a.term for s in result.steps):
+        return "added", "passed the acceptance rule with the lowest delta-BIC of its round"
+    if not a.accepted:
+        return "rejected", a.reason
+    rivals = [b for b in result.attempts if b.round == a.round and b.term.channel == a.term.channel]
+    won = next((s for s in result.steps if any(s.term is b.term for b in rivals)), None)
+    if won is not None:
+        w = _label(won.term.effect, won.term.channel, won.term.target)
+        return "not added", (
+            f"passed the acceptance rule, but {w} fitted better (delta-BIC "
+            f"{won.delta_bic:.4g} against {a.delta_bic:.4g}) and was added instead"
+        )
+    return "not added", "passed the acceptance rule; the loop stopped before adding it"
+
+
 def build_json(session: Session, result: LoopResult, data_name: str, model: str) -> dict:
     base_fits, final_fits = result.base, result.final
     bp, bci = _params(session, base_fits)
@@ -154,6 +186,9 @@ def build_json(session: Session, result: LoopResult, data_name: str, model: str)
             "accepted": a.accepted,
             "reason": a.reason,
             "parameters": session.report_term(a.fit, len(a.fit.terms) - 1)[0] if a.fit else {},
+            "added": outcome(result, a)[0] == "added",
+            "outcome": outcome(result, a)[0],
+            "outcome_reason": outcome(result, a)[1],
         }
         for a in result.attempts
     ]
@@ -253,137 +288,168 @@ def summary_text(doc: dict) -> str:
 # ----------------------------------------------------------------------------- HTML
 
 
-def fig_png(fig) -> str:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return base64.b64encode(buf.getvalue()).decode("ascii")
-
-
-def _table(rows: list[list[Any]], head: list[str]) -> str:
-    def cell(v: Any) -> str:
-        if isinstance(v, float):
-            return f"{v:.4g}"
-        return html.escape(str(v))
-
-    h = "".join(f"<th>{html.escape(x)}</th>" for x in head)
-    body = "".join("<tr>" + "".join(f"<td>{cell(v)}</td>" for v in r) + "</tr>" for r in rows)
-    return f"<table><tr>{h}</tr>{body}</table>"
+def _params_text(params: dict, ci: dict) -> str:
+    return "\n".join(
+        f"{k} = {fmt_num(v)}"
+        + (f" [{fmt_num(ci[k][0])}, {fmt_num(ci[k][1])}]" if k in ci and ci[k] else "")
+        for k, v in params.items()
+    )
 
 
 def render_html(session: Session, result: LoopResult, doc: dict) -> str:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     figs = session.figures(result)
     b, f = doc["baseline"], doc["final"]
-    parts = [
-        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
-        f"<title>identification: {html.escape(doc['data'])}</title>",
-        "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
-        "table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ccc;"
-        "padding:3px 6px;font-size:13px}img{max-width:100%}"
-        ".small{color:#555;font-size:13px}</style></head><body>",
-        f"<h1>Identification of {html.escape(doc['data'])}</h1>",
-        f"<p>kind <b>{html.escape(doc['kind'])}</b>, base model <b>"
-        f"{html.escape(doc['base_model'])}</b>; final model <b>{html.escape(f['model'])}</b>; "
-        f"residual white: <b>{f['residual_white']}</b>.</p>",
-        "<h2>Error before and after</h2>",
-        _table(
-            [[k, b["nrmse"][k], f["nrmse"][k]] for k in b["nrmse"]]
-            + [[k, b["nrmse_groups"][k], f["nrmse_groups"].get(k)] for k in b["nrmse_groups"]],
-            ["channel / group", "NRMSE baseline", "NRMSE final"],
+    st = doc["settings"]
+    white = "yes" if f["residual_white"] else "no"
+    lead = [
+        Text(
+            f"Final model {f['model']}: {len(doc['steps'])} effect(s) added to the base model "
+            f"'{doc['base_model']}'; residual white: {white}."
         ),
-        "<h2>Steps</h2>",
+        table(
+            ("setting", "value"),
+            [
+                ("data", doc["data"]),
+                ("kind", doc["kind"]),
+                ("base model", doc["base_model"]),
+                ("final model", f["model"]),
+                ("residual white", white),
+                ("acceptance rule", st["acceptance"]),
+                ("residual tests", f"alpha = {fmt_num(st['alpha'])}; {st['multiple_testing']}"),
+            ],
+        ),
     ]
+    page = Page(f"Identification of {doc['data']}", lead)
+    rows = [
+        [k, b["nrmse"][k], f["nrmse"][k], _delta(b["nrmse"][k], f["nrmse"][k])]
+        for k in b["nrmse"]
+    ] + [
+        [k, b["nrmse_groups"][k], f["nrmse_groups"].get(k),
+         _delta(b["nrmse_groups"][k], f["nrmse_groups"].get(k))]
+        for k in b["nrmse_groups"]
+    ]  # fmt: skip
+    page.section(
+        "Error before and after",
+        table(("channel / group", "NRMSE baseline [-]", "NRMSE final [-]", "\u0394 [-]"), rows),
+    )
+    sec = page.section("Effects added")
     if doc["steps"]:
-        parts.append(
-            _table(
+        sec.add(
+            table(
+                ("effect", "channel", "parameters [95 % interval]", "dBIC",
+                 "NRMSE before \u2192 after", "evidence"),
                 [
                     [
                         s["effect"],
                         s["channel"] + ("/" + s["target"] if s["target"] else ""),
-                        ", ".join(
-                            f"{k} = {v:.4g}"
-                            + (
-                                f" [{s['ci95'][k][0]:.4g}, {s['ci95'][k][1]:.4g}]"
-                                if k in s["ci95"]
-                                else ""
-                            )
-                            for k, v in s["parameters"].items()
-                        ),
+                        _params_text(s["parameters"], s["ci95"]),
                         s["delta_bic"],
+                        f"{fmt_num(s['nrmse_before'][s['channel']], '.3f')} \u2192 "
+                        f"{fmt_num(s['nrmse_after'][s['channel']], '.3f')}",
                         s["evidence"],
                     ]
                     for s in doc["steps"]
                 ],
-                ["effect", "channel", "parameters (95 % interval)", "dBIC", "evidence"],
             )
-        )
+        )  # fmt: skip
+        alts = [
+            f"{s['effect']} on {s['channel']}: "
+            + ", ".join(
+                f"{a['effect']} (dBIC {fmt_num(a['delta_bic'])})" for a in s["alternatives"]
+            )
+            for s in doc["steps"]
+            if s.get("alternatives")
+        ]
+        if alts:
+            sec.add(
+                Text("Nearly as good, not distinguished by these data:", "note"), Items(tuple(alts))
+            )
     else:
-        parts.append("<p>No missing effect was accepted.</p>")
+        sec.add(Text("No missing effect was accepted."))
     if f["unexplained"]:
-        parts.append("<h2>Unexplained residual structure</h2>")
-        parts.append(
-            _table(
-                [[u["channel"], u["frequency_hz"], u["description"]] for u in f["unexplained"]],
-                ["channel", "frequency (Hz)", "description"],
-            )
-        )
+        page.section(
+            "Unexplained residual structure",
+            table(
+                ("channel", "frequency [Hz]", "p-value", "description"),
+                [[u["channel"], u["frequency_hz"], Cell(fmt_p(u.get("p_value")), num=True),
+                  u["description"]] for u in f["unexplained"]],
+            ),
+        )  # fmt: skip
     if f["not_identifiable"]:
-        parts.append("<h2>Not identifiable from this design</h2>")
-        parts.append(
-            _table(
+        page.section(
+            "Not identifiable from this design",
+            table(
+                ("effect", "channel", "reason"),
                 [[u["effect"], u["channel"], u["reason"]] for u in f["not_identifiable"]],
-                ["effect", "channel", "reason"],
-            )
+            ),
         )
-    parts.append("<h2>Residual tests (p-values)</h2>")
     keys = [k for k in b["tests"] if k != "by_channel"]
-    parts.append(
-        _table(
+    page.section(
+        "Residual tests (p-values)",
+        Text(
+            f"Each test's p-value per channel, for the base and the final model; a residual "
+            f"counts as white when no test rejects at alpha = {fmt_num(st['alpha'])} "
+            f"({st['multiple_testing']}). Values below 1e-16 print as '< 1e-16': the tail "
+            "probabilities lose every digit there.",
+            "note",
+        ),
+        table(
+            ["channel", "model"] + keys,
             [
-                [ch, stage] + [d["tests"]["by_channel"][ch].get(k) for k in keys]
+                [ch, stage]
+                + [Cell(fmt_p(d["tests"]["by_channel"][ch].get(k)), num=True) for k in keys]
                 for ch in b["tests"]["by_channel"]
                 for stage, d in (("baseline", b), ("final", f))
             ],
-            ["channel", "model"] + keys,
-        )
+        ),
     )
-    parts.append("<h2>Parameters</h2>")
-    parts.append(
-        _table(
-            [[k, v, str(f["ci95"].get(k, ""))] for k, v in f["parameters"].items()],
-            ["parameter", "value", "95 % interval"],
-        )
-    )
-    for title, png, caption in figs:
-        parts.append(f"<h2>{html.escape(title)}</h2>")
-        parts.append(f"<img alt='{html.escape(title)}' src='data:image/png;base64,{png}'>")
-        if caption:
-            parts.append(f"<p class='small'>{html.escape(caption)}</p>")
+    page.section(
+        "Parameters",
+        Text("Final model; values in each parameter's own unit (docs/data_formats.md §2).", "note"),
+        table(
+            ("parameter", "value", "95 % interval"),
+            [
+                [k, v, Cell(f"[{fmt_num(f['ci95'][k][0])}, {fmt_num(f['ci95'][k][1])}]"
+                            if f["ci95"].get(k) else "\u2013", num=True)]
+                for k, v in f["parameters"].items()
+            ],
+        ),
+    )  # fmt: skip
+    for title, fig in figs:
+        page.section(title, fig)
     if doc.get("notes"):
-        parts.append("<h2>Notes</h2><ul>")
-        parts += [f"<li>{html.escape(n)}</li>" for n in doc["notes"]]
-        parts.append("</ul>")
-    parts.append("<h2>Candidates tried</h2>")
-    parts.append(
-        _table(
+        page.section("Notes", Items(tuple(doc["notes"])))
+    outcome_cls = {"added": "added", "not added": "not-added", "rejected": "rejected"}
+    cands = doc["candidates"]
+    page.section(
+        "Candidates tried",
+        Text(
+            "Every candidate effect the diagnosis called for, per round: 'added' joined the "
+            "model; 'not added' passed the acceptance rule but another candidate of the same "
+            "channel fitted better; 'rejected' failed the rule (reason given).",
+            "note",
+        ),
+        table(
+            ("round", "effect", "channel", "dBIC", "outcome", "reason"),
             [
                 [
                     a["round"],
                     a["effect"],
                     a["channel"] + ("/" + a["target"] if a["target"] else ""),
                     a["delta_bic"],
-                    a["accepted"],
-                    a["reason"],
+                    Cell(a["outcome"], outcome_cls.get(a["outcome"], "")),
+                    a["outcome_reason"],
                 ]
-                for a in doc["candidates"]
+                for a in cands
             ],
-            ["round", "effect", "channel", "dBIC", "accepted", "reason"],
         )
+        if cands
+        else Text("None: every residual was white under the base model."),
     )
-    parts.append("</body></html>")
-    return "\n".join(parts)
+    return render_page(page)
+
+
+def _delta(before: float | None, after: float | None) -> Cell:
+    if before is None or after is None:
+        return Cell("\u2013", num=True)
+    return Cell(fmt_num(after - before, "+.3g"), num=True)

@@ -756,36 +756,40 @@ class VehicleSession:
         return _profiles(self, result)
 
 
+UNITS = {"r": "rad/s", "ay": "m/s^2"}  # docs/data_formats.md §1, vehicle_test
+
+
 def _figures(session: VehicleSession, result: LoopResult) -> list[Figure]:
-    import matplotlib
+    from aerohandling.core.report import figure, new_figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    from .report import fig_png
     from .stats import pooled_acf, pooled_psd
 
     d = session.data
-    figs = []
-    fig, axes = plt.subplots(len(session.problems), 1, figsize=(11, 6), squeeze=False)
+    figs: list[Figure] = []
+    n_ch = len(session.problems)
+    chans = ", ".join(f"{p.channel} in {UNITS.get(p.channel, '-')}" for p in session.problems)
+    fig = new_figure(10, 3.0 * n_ch + 0.6)
+    axes = fig.subplots(n_ch, 1, squeeze=False)
     for k, p in enumerate(session.problems):
         ax = axes[k][0]
-        for run, y, yb, yf in zip(
+        for i, (run, y, yb, yf) in enumerate(zip(
             d.runs,
             p.observations(),
             result.base[p.channel].prediction,
             result.final[p.channel].prediction,
             strict=True,
-        ):
-            ax.plot(run.t, y, color="0.5", lw=0.8, label="measured (filtered)")
-            ax.plot(run.t, yb, "r--", lw=0.9, label="single_track")
-            ax.plot(run.t, yf, "b-", lw=0.9, label="final")
-        ax.set_ylabel(p.channel)
-        ax.legend(fontsize=7)
-    axes[-1][0].set_xlabel("t (s)")
-    figs.append(("Fits", fig_png(fig), ""))
+        )):  # fmt: skip
+            first = i == 0  # one legend entry per line style, not per run
+            ax.plot(run.t, y, color="0.5", lw=0.8, label="measured (filtered)" if first else None)
+            ax.plot(run.t, yb, "r--", lw=0.9, label="single_track" if first else None)
+            ax.plot(run.t, yf, "b-", lw=0.9, label="final" if first else None)
+        ax.set_ylabel(f"{p.channel} [{UNITS.get(p.channel, '-')}]")
+        ax.set_xlabel("t [s]")
+        ax.legend(fontsize=7, loc="upper right")
+    figs.append(("Fits", figure(fig, f"Measured and modelled {chans} against time in s")))
 
-    fig, axes = plt.subplots(2, len(session.problems), figsize=(11, 6), squeeze=False)
+    fig = new_figure(10, 6.4)
+    axes = fig.subplots(2, n_ch, squeeze=False)
     for k, p in enumerate(session.problems):
         for name, f_, dg, c in (
             ("baseline", result.base[p.channel], result.base_diag[p.channel], "r"),
@@ -793,7 +797,7 @@ def _figures(session: VehicleSession, result: LoopResult) -> list[Figure]:
         ):
             ac = pooled_acf(f_.white, 25)
             n = sum(w.size for w in f_.white)
-            axes[0][k].plot(np.arange(1, 26), ac, c + "o-", ms=3, label=name)
+            axes[0][k].plot(np.arange(1, 26) / d.fs, ac, c + "o-", ms=3, label=name)
             axes[0][k].axhline(2.576 / np.sqrt(n), color="k", ls=":")
             axes[0][k].axhline(-2.576 / np.sqrt(n), color="k", ls=":")
             cc = dg.arrays["ccf"]
@@ -805,11 +809,19 @@ def _figures(session: VehicleSession, result: LoopResult) -> list[Figure]:
         axes[1][k].set_title(
             f"{p.channel}: residual-steering CCF (Ljung's 99 % bounds)", fontsize=10
         )
-        axes[1][k].set_xlabel("lag (s)")
+        axes[0][k].set_xlabel("lag [s]")
+        axes[1][k].set_xlabel("lag [s]")
+        axes[0][k].set_ylabel("autocorrelation [-]")
+        axes[1][k].set_ylabel("cross-correlation [-]")
         axes[0][k].legend(fontsize=7)
-    figs.append(("Residual autocorrelation and residual-input cross-correlation", fig_png(fig), ""))
+    figs.append((
+        "Residual autocorrelation and residual-input cross-correlation",
+        figure(fig, "Autocorrelation of the whitened residuals and their cross-correlation "
+               "with the steering input against lag in s, baseline and final, 99 % bounds"),
+    ))  # fmt: skip
 
-    fig, axes = plt.subplots(1, len(session.problems), figsize=(11, 3.5), squeeze=False)
+    fig = new_figure(10, 3.8)
+    axes = fig.subplots(1, n_ch, squeeze=False)
     for k, p in enumerate(session.problems):
         ax = axes[0][k]
         for name, f_, c in (
@@ -820,12 +832,18 @@ def _figures(session: VehicleSession, result: LoopResult) -> list[Figure]:
             ax.semilogy(fq, ps, c, lw=0.8, label=name + " residual")
         ax.semilogy(fq, result.final[p.channel].noise.psd(fq), "k--", lw=1, label="noise model")
         ax.set_title(f"{p.channel}: residual PSD", fontsize=10)
-        ax.set_xlabel("f (Hz)")
+        ax.set_xlabel("f [Hz]")
+        ax.set_ylabel(f"PSD of the {p.channel} residual [({UNITS.get(p.channel, '-')})\u00b2/Hz]")
         ax.legend(fontsize=7)
-    figs.append(("Residual PSD", fig_png(fig), ""))
+    figs.append((
+        "Residual PSD",
+        figure(fig, "Power spectral density of the residuals of the baseline and final model "
+               "and of the noise model against frequency in Hz"),
+    ))  # fmt: skip
 
     # per-frequency gain and phase: steering -> yaw rate, data (H1 estimate) and models
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), squeeze=False)
+    fig = new_figure(8, 6.4)
+    axes = fig.subplots(2, 1, squeeze=False)
     run = d.runs[0]
     u = run.sig["delta_sw"] - run.sig["delta_sw"].mean()
     nper = min(256, u.size // 2)
@@ -841,29 +859,34 @@ def _figures(session: VehicleSession, result: LoopResult) -> list[Figure]:
         axes[0][0].semilogy(f[sel], np.abs(h[sel]), style, ms=3, label=name)
         axes[1][0].plot(f[sel], np.degrees(np.angle(h[sel])), style, ms=3)
     _, coh = signal.coherence(u, session.yaw.observations()[0], d.fs, nperseg=nper)
-    axes[0][0].set_ylabel("|r / delta_sw| (1/s)")
-    axes[1][0].set_ylabel("phase (deg)")
-    axes[1][0].set_xlabel("f (Hz)")
+    axes[0][0].set_ylabel("gain |r / delta_sw| [1/s]")
+    axes[1][0].set_ylabel("phase [deg]")
+    axes[0][0].set_xlabel("f [Hz]")
+    axes[1][0].set_xlabel("f [Hz]")
     axes[0][0].legend(fontsize=7)
-    figs.append(
-        (
-            "Per-frequency gain and phase (steering to yaw rate, H1 estimate)",
-            fig_png(fig),
-            f"coherence median {np.median(coh[(f > 0.05) & (f < 1.0)]):.2f} below 1 Hz: "
-            "low excitation",
-        )
-    )
+    figs.append((
+        "Per-frequency gain and phase (steering to yaw rate, H1 estimate)",
+        figure(fig, "Gain in 1/s and phase in deg of the yaw rate over the steering-wheel "
+               "angle against frequency in Hz: data (H1 estimate) and models",
+               f"coherence median {np.median(coh[(f > 0.05) & (f < 1.0)]):.2f} below 1 Hz: "
+               "low excitation"),
+    ))  # fmt: skip
 
     # 'Lissajous': yaw rate against the kinematic yaw rate v delta_sw / (i_s L)
-    fig, ax = plt.subplots(1, 1, figsize=(5, 5))
+    fig = new_figure(5.5, 5.2)
+    ax = fig.add_subplot(111)
     g = result.final["r"].value(0, "gain")
     kin = g * run.sig["v"] * run.sig["delta_sw"] / d.L
     ax.plot(kin, session.yaw.observations()[0], ".", ms=2, color="0.5", label="data")
     ax.plot(kin, result.final["r"].prediction[0], ".", ms=2, color="b", label="final")
-    ax.set_xlabel("v delta_sw / (i_s L) (rad/s)")
-    ax.set_ylabel("r (rad/s)")
+    ax.set_xlabel("kinematic yaw rate v delta_sw / (i_s L) [rad/s]")
+    ax.set_ylabel("yaw rate r [rad/s]")
     ax.legend(fontsize=7)
-    figs.append(("Yaw rate against the kinematic yaw rate", fig_png(fig), ""))
+    figs.append((
+        "Yaw rate against the kinematic yaw rate",
+        figure(fig, "Measured and modelled yaw rate in rad/s against the kinematic yaw rate "
+               "v delta_sw / (i_s L) in rad/s"),
+    ))  # fmt: skip
     return figs
 
 
