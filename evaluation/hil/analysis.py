@@ -24,7 +24,6 @@ Nothing here imports pygame.
 
 from __future__ import annotations
 
-import html
 import json
 import warnings
 from collections import Counter, defaultdict
@@ -35,6 +34,20 @@ import numpy as np
 from scipy.stats import spearmanr, wilcoxon
 
 from aerohandling.core.files import atomic_write_text
+from aerohandling.core.report import (
+    Cell,
+    Page,
+    Text,
+    figure,
+    fmt_ci,
+    fmt_num,
+    fmt_p,
+    fmt_pct,
+    new_figure,
+    num,
+    render_page,
+    table,
+)
 from aerohandling.evaluation.campaign import ATTRIBUTES
 from aerohandling.evaluation.metrics import METRICS
 from aerohandling.evaluation.stats import decide, mean_ci, paired_relative_change
@@ -210,6 +223,8 @@ def _session_summary(
                     x = np.array([metric(p[ref], name) for p in both])
                     y = np.array([metric(p[cfg], name) for p in both])
                     ch, clo, chi = paired_relative_change(x, y, n_resamples, confidence)
+                    ok = np.isfinite(x) & np.isfinite(y)
+                    dm, dlo, dhi = mean_ci(y[ok] - x[ok], n_resamples, confidence)
                     if METRICS[name].lower_is_better is None:
                         verdict = "no direction"
                     elif len(both) < 2:
@@ -217,7 +232,8 @@ def _session_summary(
                     else:
                         verdict = decide(name, clo, chi)
                     row.update({"relative_change": ch, "change_ci95": (clo, chi),
-                                "verdict": verdict, "n_pairs": len(both)})  # fmt: skip
+                                "verdict": verdict, "n_pairs": len(both),
+                                "difference": dm, "difference_ci95": (dlo, dhi)})  # fmt: skip
                 metric_rows.append(row)
         if cfg == ref:
             continue
@@ -383,91 +399,232 @@ def ratings_text(summary: dict[str, Any]) -> str:
     return "\n".join(out).rstrip()
 
 
-_CSS = """
-body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1100px;color:#222}
-table{border-collapse:collapse;margin:1em 0;font-size:0.9em}
-th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}
-th{background:#f3f3f3} td.l,th.l{text-align:left}
-.improved,.agrees{background:#d9f2d9} .worse,.disagrees{background:#f6d5d5}
-.unchanged,.inconclusive{background:#f2f2f2} .note{color:#555;font-size:0.9em}
-"""
-
-
-def _table(head: list[str], rows: list[list[Any]], classes: list[str | None] | None = None) -> str:
-    th = "".join(f"<th>{html.escape(h)}</th>" for h in head)
-    body = []
-    for i, row in enumerate(rows):
-        cls = (classes or [None] * len(rows))[i]
-        tds = "".join(
-            f'<td class="l">{html.escape(str(c))}</td>'
-            if j == 0
-            else f"<td>{html.escape(str(c))}</td>"
-            for j, c in enumerate(row)
-        )
-        body.append(f'<tr class="{cls}">{tds}</tr>' if cls else f"<tr>{tds}</tr>")
-    return f"<table><tr>{th}</tr>{''.join(body)}</table>"
-
-
-_SIGN = {-1: "-", 1: "+", None: "?"}
+VERDICT_COLOURS = {"improved": "#2e7d32", "worse": "#c62828"}
 _NOTE = (
-    "<p class='note'>SAE J1441 1-10 ratings of blind runs (higher is better); objective metrics "
-    "of the same runs; Spearman correlations over runs and over paired differences (d). "
-    "Expected sign: '-' where a lower metric is better.</p>"
+    "SAE J1441 1-10 ratings of blind runs (10 ideal, 5 borderline, 1 not acceptable; higher "
+    "is better); objective metrics of the same runs; Spearman correlations over runs and over "
+    "paired differences (d). Expected sign: '-' where a lower metric is better."
 )
 
 
+def _unit(u: str) -> str:
+    return f"[{u}]" if u and u not in ("-", "1") else "[-]"
+
+
+def _rating_plot(s: dict) -> Any:
+    """Mean rating with its CI per attribute, one marker per configuration."""
+    attrs, cfgs = s["attributes"], s["configurations"]
+    fig = new_figure(10, 0.32 * len(attrs) * len(cfgs) + 1.5)
+    ax = fig.add_subplot(111)
+    off = np.linspace(0.2, -0.2, len(cfgs)) if len(cfgs) > 1 else np.zeros(1)
+    for ci, cfg in enumerate(cfgs):
+        ys, ms, los, his = [], [], [], []
+        for ai, a in enumerate(attrs):
+            r = next(x for x in s["ratings"] if x["configuration"] == cfg and x["attribute"] == a)
+            if r["mean"] is None:
+                continue
+            lo, hi = r["ci95"] if r["ci95"][0] is not None else (r["mean"], r["mean"])
+            ys.append(len(attrs) - 1 - ai + off[ci])
+            ms.append(r["mean"])
+            los.append(r["mean"] - lo)
+            his.append(hi - r["mean"])
+        ax.errorbar(ms, ys, xerr=[los, his], fmt="o", capsize=3, label=cfg)
+    ax.set_yticks(range(len(attrs)), attrs[::-1])
+    ax.set_xlim(0.5, 10.5)
+    ax.set_xticks(range(1, 11))
+    ax.set_xlabel("rating [SAE J1441 points, 1-10]")
+    ax.grid(axis="x", color="0.9")
+    ax.legend(fontsize=8, loc="best")
+    conf = "95 %"
+    return figure(
+        fig,
+        "Mean SAE J1441 rating (1-10) per attribute and configuration with its bootstrap "
+        "confidence interval",
+        f"Dot: mean over the rated runs (raters averaged per run); bar: bootstrap {conf} CI.",
+    )
+
+
+def _paired_plot(s: dict) -> Any:
+    rows = s["paired_ratings"]
+    if not rows:
+        return None
+    fig = new_figure(10, 0.5 * len(rows) + 1.5)
+    ax = fig.add_subplot(111)
+    several = len(s["configurations"]) > 2
+    labels = []
+    for i, p in enumerate(rows):
+        y = len(rows) - 1 - i
+        labels.append(p["attribute"] + (f" ({p['configuration']})" if several else ""))
+        if p["mean_difference"] is None:
+            continue
+        c = VERDICT_COLOURS.get(p["verdict"], "#616161")
+        lo, hi = p["ci95"]
+        if lo is not None and hi is not None:
+            ax.plot([lo, hi], [y, y], color=c, lw=2.2, solid_capstyle="butt")
+        ax.plot([p["mean_difference"]], [y], "o", color=c, ms=7)
+        ax.annotate(f"{p['verdict']}, n = {p['n_pairs']}", (p["mean_difference"], y),
+                    xytext=(0, 7), textcoords="offset points", ha="center", fontsize=8.5,
+                    color=c)  # fmt: skip
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_yticks(range(len(rows)), labels[::-1])
+    ax.set_ylim(-0.7, len(rows) - 0.2)
+    ax.set_xlabel(f"\u0394 rating (configuration \u2212 {s['reference']}) [J1441 points]")
+    ax.margins(x=0.2)
+    return figure(
+        fig,
+        f"Mean paired rating difference against {s['reference']} per attribute with its "
+        "confidence interval and zero line",
+        "Pairs: the same driver and block. Dot: mean difference; bar: bootstrap 95 % CI; "
+        "'improved'/'worse' where the CI excludes zero. No perceptibility threshold is "
+        "declared for the rating scale, so no band is drawn.",
+    )
+
+
+def _scatter_plot(s: dict, runs: list[dict[str, Any]]) -> Any:
+    """Rating against the primary metric of each attribute, every rated run."""
+    from matplotlib.ticker import MaxNLocator
+
+    primary = {a["attribute"]: a["primary_metric"] for a in s["agreement"]}
+    attrs = [a for a in s["attributes"] if primary.get(a) in METRICS]
+    if not attrs or not runs:
+        return None
+    ncol = 2 if len(attrs) > 1 else 1
+    nrow = -(-len(attrs) // ncol)
+    fig = new_figure(10, 3.4 * nrow)
+    axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
+    for ax, a in zip(axes, attrs, strict=False):
+        m = primary[a]
+        for cfg in s["configurations"]:
+            sel = [r for r in runs if r["configuration"] == cfg and a in r["ratings"]]
+            x = [r["metrics"].get(m, np.nan) for r in sel]
+            y = [r["ratings"][a] for r in sel]
+            ax.plot(x, y, "o", ms=5, alpha=0.75, label=cfg)
+        c = next((c for c in s["correlations"] if c["attribute"] == a and c["metric"] == m), None)
+        rho = f", Spearman rho {fmt_num(c['rho'], '+.2f')}" if c and c["rho"] is not None else ""
+        ax.set_title(f"{a}{rho}", fontsize=10)
+        ax.set_xlabel(f"{m} {_unit(METRICS[m].unit)}")
+        ax.set_ylabel("rating [J1441 points]")
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.legend(fontsize=8)
+    for ax in axes[len(attrs) :]:
+        ax.set_visible(False)
+    return figure(
+        fig,
+        "SAE J1441 rating against the attribute's primary objective metric, one dot per rated "
+        "run, coloured by configuration",
+        "Primary metric: the one the default campaign declares for the attribute.",
+    )
+
+
 def _rating_row(r: dict) -> list:
-    return [r["configuration"], r["attribute"], _num(r["mean"], "{:.2f}"),
-            _ci(r["ci95"], fmt="{:.2f}"), _num(r["median"], "{:.1f}"), r["n"]]  # fmt: skip
+    return [r["configuration"], r["attribute"], num(fmt_num(r["mean"], ".2f")),
+            num(fmt_ci(*r["ci95"], ".2f")), num(fmt_num(r["median"], ".1f")), r["n"]]  # fmt: skip
 
 
 def _paired_row(p: dict, a: dict) -> list:
-    return [p["attribute"], p["configuration"], _num(p["mean_difference"], "{:+.2f}"),
-            _ci(p["ci95"]), _num(p["wilcoxon_p"], "{:.3f}"), p["verdict"], a["primary_metric"],
-            a["metric_verdict"]]  # fmt: skip
+    return [p["attribute"], p["configuration"], num(fmt_num(p["mean_difference"], "+.2f")),
+            num(fmt_ci(*p["ci95"], "+.2f")), num(fmt_p(p["wilcoxon_p"])),
+            Cell(p["verdict"], p["verdict"]), a["primary_metric"] or "\u2013",
+            Cell(a["metric_verdict"] or "\u2013", a["metric_verdict"] or "")]  # fmt: skip
 
 
 def _metric_row(m: dict) -> list:
-    return [m["metric"], m["attribute"], m["configuration"], m["unit"],
-            _num(m["mean"], "{:.4g}"), _ci(m["ci95"], fmt="{:.4g}"),
-            _num(m.get("relative_change"), "{:+.1%}"), _ci(m.get("change_ci95"), 100, "{:+.1f}"),
-            m.get("verdict", "")]  # fmt: skip
+    u = m["unit"]
+    dci = m.get("difference_ci95") or (None, None)
+    cci = m.get("change_ci95") or (None, None)
+    return [m["metric"], m["attribute"], m["configuration"],
+            num(f"{fmt_num(m['mean'], unit=u)}\n{fmt_ci(*m['ci95'])}"),
+            num(f"{fmt_num(m.get('difference'), '+.3g', u)}\n{fmt_ci(*dci, '+.3g')}"
+                if "verdict" in m else "\u2013"),
+            num(f"{fmt_pct(m.get('relative_change'))}\n{fmt_ci(*cci, '+.1f', pct=True)}"
+                if "verdict" in m else "\u2013"),
+            Cell(m.get("verdict", "reference"), m.get("verdict", ""))]  # fmt: skip
 
 
 def _corr_row(c: dict) -> list:
-    return [c["attribute"], c["metric"], _SIGN[c["expected_sign"]], _num(c["rho"], "{:+.2f}"),
-            _num(c["p"], "{:.3f}"), c["n"], c["agreement"], _num(c["rho_paired"], "{:+.2f}"),
-            _num(c["p_paired"], "{:.3f}"), c["n_pairs"], c["agreement_paired"]]  # fmt: skip
+    return [c["attribute"], c["metric"], _SIGN[c["expected_sign"]],
+            num(fmt_num(c["rho"], "+.2f")), num(fmt_p(c["p"])), c["n"],
+            Cell(c["agreement"], c["agreement"]), num(fmt_num(c["rho_paired"], "+.2f")),
+            num(fmt_p(c["p_paired"])), c["n_pairs"],
+            Cell(c["agreement_paired"], c["agreement_paired"])]  # fmt: skip
 
 
-def ratings_html(summary: dict[str, Any]) -> str:
-    """A self-contained HTML page of the same tables."""
-    parts = [
-        f"<!doctype html><meta charset='utf-8'><title>ratings</title><style>{_CSS}</style>",
-        "<h1>Subjective ratings beside the objective metrics</h1>",
-        _NOTE,
-    ]
+_SIGN = {-1: "-", 1: "+", None: "?"}
+
+
+def ratings_html(summary: dict[str, Any], runs: list[dict[str, Any]] | None = None) -> str:
+    """A self-contained HTML page: the tables of :func:`ratings_text` with plots (``runs``,
+    from :func:`rated_runs`, adds the rating-against-metric scatter plots)."""
+    page = Page("Subjective ratings beside the objective metrics", [Text(_NOTE, "note")])
+    if not summary["sessions"]:
+        page.lead.append(Text("No rated runs in the store."))
     for s in summary["sessions"]:
-        parts.append(f"<h2>Session {html.escape(s['session'])}</h2>")
-        parts.append(
-            f"<p>{s['rated_runs']} rated runs; drivers {html.escape(', '.join(s['drivers']))}; "
-            f"reference {html.escape(s['reference'])}</p>"
+        title = f"Session {s['session']}"
+        page.section(
+            title,
+            table(
+                ("setting", "value"),
+                [("rated runs", s["rated_runs"]), ("drivers", ", ".join(s["drivers"])),
+                 ("configurations", ", ".join(s["configurations"])),
+                 ("reference", s["reference"]),
+                 ("attributes", ", ".join(s["attributes"]))],
+            ),
+        )  # fmt: skip
+        page.section(
+            f"{title}: ratings per configuration",
+            _rating_plot(s),
+            table(
+                ("configuration", "attribute", "mean rating", "95 % CI", "median", "n"),
+                [_rating_row(r) for r in s["ratings"]],
+                "Ratings per configuration and attribute (J1441 points)",
+            ),
         )
-        head = ["configuration", "attribute", "mean rating", "95 % CI", "median", "n"]
-        parts.append(_table(head, [_rating_row(r) for r in s["ratings"]]))
-        head = ["attribute", "configuration", "mean d rating", "95 % CI", "Wilcoxon p",
-                "verdict", "primary metric", "metric verdict"]  # fmt: skip
+        head = ("attribute", "configuration", "mean \u0394 rating [points]", "95 % CI",
+                "Wilcoxon p", "verdict", "primary metric", "metric verdict")  # fmt: skip
         rows = [_paired_row(p, a) for p, a in zip(s["paired_ratings"], s["agreement"], strict=True)]
-        parts.append(_table(head, rows, [p["verdict"] for p in s["paired_ratings"]]))
-        head = ["metric", "attribute", "configuration", "unit", "mean", "95 % CI", "change",
-                "change CI", "verdict"]  # fmt: skip
-        rows = [_metric_row(m) for m in s["metrics"]]
-        parts.append(_table(head, rows, [m.get("verdict") for m in s["metrics"]]))
-        head = ["attribute", "metric", "sign", "rho", "p", "n", "agreement", "rho d", "p d", "n d",
-                "agreement d"]  # fmt: skip
-        rows = [_corr_row(c) for c in s["correlations"]]
-        parts.append(_table(head, rows, [c["agreement"] for c in s["correlations"]]))
-    return "\n".join(parts)
+        page.section(
+            f"{title}: paired ratings against {s['reference']}",
+            _paired_plot(s),
+            table(head, rows, f"Paired rating differences (configuration \u2212 "
+                  f"{s['reference']}, same driver and block) and the primary metric's verdict"),
+        )  # fmt: skip
+        have = {(m["metric"], m["attribute"]) for m in s["metrics"] if m["n"]}
+        empty = sorted({m["metric"] for m in s["metrics"]} - {k[0] for k in have})
+        shown = [m for m in s["metrics"] if (m["metric"], m["attribute"]) in have]
+        sel = [m for m in shown if "verdict" in m] or shown
+        refs = {(m["metric"], m["attribute"]): m for m in shown if "verdict" not in m}
+        rows = []
+        for m in sel:
+            r = refs.get((m["metric"], m["attribute"]))
+            if r is not None and "verdict" in m:
+                rows.append(_metric_row(r))
+            rows.append(_metric_row(m))
+        page.section(
+            f"{title}: objective metrics of the rated runs",
+            table(
+                ("metric", "attribute", "configuration", "mean [95 % CI]",
+                 "\u0394 [95 % CI]", "relative change [95 % CI]", "verdict"),
+                rows,
+                f"Candidate metrics per attribute: each configuration beside {s['reference']}; "
+                "\u0394: mean paired difference in the metric's unit",
+            ),
+            Text(f"Candidate metrics without a value in these runs, left out: "
+                 f"{', '.join(empty)}.", "note") if empty else None,
+        )  # fmt: skip
+        head = ("attribute", "metric", "expected sign", "rho", "p", "n", "agreement", "rho d",
+                "p d", "n d", "agreement d")  # fmt: skip
+        page.section(
+            f"{title}: ratings against metrics",
+            _scatter_plot(s, [r for r in (runs or []) if r["campaign"] == s["session"]]),
+            table(head, [_corr_row(c) for c in s["correlations"]],
+                  "Spearman correlation of each rating with each candidate metric: over runs, "
+                  "and over paired differences (d)"),
+        )  # fmt: skip
+    if summary.get("unrated_human_runs"):
+        page.lead.append(
+            Text(f"{summary['unrated_human_runs']} driven runs have no ratings and are left out.")
+        )
+    return render_page(page)
 
 
 def write_ratings_report(
@@ -483,10 +640,11 @@ def write_ratings_report(
         raise ValueError(f"{path}: no results store there (drive a session into it first)")
     with ResultStore(path) as store:
         summary = ratings_summary(store, session, reference, n_resamples)
+        runs = rated_runs(store, session)
     if session is not None and not summary["sessions"]:
         raise ValueError(f"{path}: no rated runs of session {session!r}")
     atomic_write_text(out_dir / "ratings.json", json.dumps(summary, indent=1))
-    atomic_write_text(out_dir / "ratings.html", ratings_html(summary))
+    atomic_write_text(out_dir / "ratings.html", ratings_html(summary, runs))
     return summary
 
 
