@@ -267,6 +267,9 @@ def _paired_figs(spec: CampaignSpec, summary: dict[str, Any], per_seed: dict) ->
         metric, scenario = vs.metric, vs.scenario
         unit = get_metric(metric).unit
         drivers = spec.scenarios[scenario].drivers or list(spec.drivers)
+        if not any((c, d, scenario, metric) in per_seed for c in spec.configurations
+                   for d in drivers):  # fmt: skip
+            continue  # no store (a summary alone): the verdict plot and table say it all
         fig = new_figure(10, 3.6)
         ax1, ax2 = fig.subplots(1, 2, width_ratios=(1.35, 1))
         ncfg = len(spec.configurations)
@@ -346,6 +349,8 @@ def _trace_figs(spec: CampaignSpec, traces: dict) -> list:
         if sc.scenario == "weave":
             continue
         for drv in sc.drivers or list(spec.drivers):
+            if not any((label, cfg, drv) in traces for cfg in spec.configurations):
+                continue
             fig = new_figure(10, 3.3)
             ax1, ax2 = fig.subplots(1, 2)
             for cfg in spec.configurations:
@@ -431,6 +436,8 @@ def _loop_figs(spec: CampaignSpec, traces: dict) -> list:
         if sc.scenario != "weave":
             continue
         drv = (sc.drivers or list(spec.drivers))[0]
+        if not any((label, cfg, drv) in traces for cfg in spec.configurations):
+            continue
         fig = new_figure(10, 3.8)
         ax1, ax2 = fig.subplots(1, 2)
         for cfg in spec.configurations:
@@ -537,7 +544,8 @@ def render_report(
         _claims_table(summary),
     )
     paired = _paired_figs(spec, summary, _per_seed(spec, out_dir))
-    page.section("Verdict metrics, seed by seed", *paired)
+    if paired:
+        page.section("Verdict metrics, seed by seed", *paired)
     trace_blocks = _trace_figs(spec, traces)
     if trace_blocks:
         page.section("Steering and yaw-rate traces", *trace_blocks)

@@ -148,7 +148,7 @@ def test_example_identification_is_fast(example_qum):
 
 
 def _fig_count(html: str) -> int:
-    imgs = re.findall(r"src='data:image/png;base64,([A-Za-z0-9+/=]+)'", html)
+    imgs = re.findall(r"src=[\"']data:image/png;base64,([A-Za-z0-9+/=]+)[\"']", html)
     for b in imgs:
         assert base64.b64decode(b)[:8] == b"\x89PNG\r\n\x1a\n"
     return len(imgs)
@@ -173,7 +173,7 @@ def test_cli_end_to_end_and_deterministic(tmp_path, capsys):
     assert set(doc["final"]) >= {"model", "nrmse", "residual_white", "unexplained"}
     assert isinstance(doc["steps"], list)
     html = (out1 / "report.html").read_text()
-    assert html.startswith("<!DOCTYPE html>") and _fig_count(html) >= 5
+    assert html.lower().startswith("<!doctype html>") and _fig_count(html) >= 5
     for title in ("Fits", "Residual PSD", "Lissajous", "gain and phase", "cross-correlation"):
         assert title in html
     assert not [p for p in out1.iterdir() if p.name.startswith(".")]  # no temp files left
