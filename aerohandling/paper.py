@@ -47,10 +47,6 @@ class Claim:
         object.__setattr__(self, "passed", bool(self.passed))
 
 
-def _figure(w: float = 10.0, h: float = 3.8):
-    return new_figure(w, h)
-
-
 def _save(fig, out: Path, name: str) -> str:
     return atomic_write_bytes(out / f"{name}.png", png_bytes(fig)).name
 
@@ -66,7 +62,7 @@ def fig4(out: Path) -> tuple[str, list[Claim]]:
     p = model.params
     from matplotlib.ticker import MaxNLocator
 
-    fig = _figure(10, 4.0)
+    fig = new_figure(10, 4.0)
     axes = {"pitch": fig.add_subplot(121), "heave": fig.add_subplot(122)}
     claims = []
     for motion, amp in (("pitch", PITCH_AMP), ("heave", HEAVE_AMP)):
@@ -132,7 +128,7 @@ def fig5_6(out: Path) -> tuple[str, list[Claim]]:
     params = load_aero_params()
     lines = {k: TransientAeroModel(params, k) for k in ("qum", "fum")}
     fs_line = np.linspace(0.0, 1.0, 300)
-    fig = _figure(10, 6.8)
+    fig = new_figure(10, 6.8)
     claims = []
     dev: dict[str, dict[str, np.ndarray]] = {}
     for row, (motion, inp) in enumerate((("pitch", "theta"), ("heave", "z"))):
@@ -214,7 +210,7 @@ def fig5_6(out: Path) -> tuple[str, list[Claim]]:
 def fig7_claims(out: Path) -> tuple[str, list[Claim]]:
     res = fig7()
     peaks = res.peaks()
-    fig = _figure(8, 3.8)
+    fig = new_figure(8, 3.8)
     ax = fig.add_subplot(111)
     for level, c in res.curves.items():
         ax.semilogx(c.f_hz, c.gain, lw=1.1, label=f"model {level}")
@@ -257,7 +253,7 @@ def fig8_11(out: Path) -> tuple[list[str], list[Claim]]:
     st = np.geomspace(0.002, 0.3, 600)
     figs, claims = [], []
     full = {c: fl.psd_st(c, st, "full") for c in CONFIGS}
-    fig = _figure(10, 4.0)
+    fig = new_figure(10, 4.0)
     for i, ch in enumerate(("CMX", "CMZ")):
         ax = fig.add_subplot(1, 2, i + 1)
         for c in CONFIGS:
@@ -286,7 +282,7 @@ def fig8_11(out: Path) -> tuple[list[str], list[Claim]]:
     f_model = np.geomspace(0.2, 60.0, 800)
     st_m = model.strouhal(f_model)
     scale_psd = {c: fl.psd(c, f_model, scale="model", balance=True) for c in CONFIGS}
-    fig = _figure(10, 4.0)
+    fig = new_figure(10, 4.0)
     for i, ch in enumerate(("CMX", "CMZ")):
         ax = fig.add_subplot(1, 2, i + 1)
         for c in CONFIGS:
@@ -344,7 +340,7 @@ def load_scale_model():
 def fig9_10(out: Path) -> tuple[list[str], list[Claim]]:
     bands = ((0.0, 1.0), (1.0, 2.15))  # Hz, full scale (St 0-0.044, 0.044-0.094)
     rms = {c: [fl.rms(c, "Cp_L1", b) for b in bands] for c in CONFIGS}
-    fig = _figure(9, 3.8)
+    fig = new_figure(9, 3.8)
     ax = fig.add_subplot(111)
     w = 0.16
     for i, c in enumerate(CONFIGS):
@@ -376,7 +372,7 @@ def fig9_10(out: Path) -> tuple[list[str], list[Claim]]:
         ),
     ]
     lags = np.linspace(-3.0, 3.0, 301)
-    fig = _figure(8, 3.8)
+    fig = new_figure(8, 3.8)
     ax = fig.add_subplot(111)
     rho0 = {}
     for c in CONFIGS:
