@@ -3,7 +3,8 @@
 Built from ``summary.json``, the per-seed metric values in the results store (for the paired
 plots), the traces of the first seed and the aero-moment spectra of every run
 (``traces/aero_psd/``); laid out by the shared templates (``aerohandling.core.report``).
-Only presentation happens here: every number comes from the summary or the store.
+Only presentation happens here: every number comes from the summary, the store or the saved
+spectra (differences of means and averages over runs are formed for display only).
 """
 
 from __future__ import annotations

@@ -451,7 +451,7 @@ class LoadSession:
         figs: list[Figure] = []
         d = self.data
         n_ch = len(self.problems)
-        fig = new_figure(12, 3.8)
+        fig = new_figure(10.5, 3.8)
         axes = fig.subplots(1, n_ch, squeeze=False)
         for k, p in enumerate(self.problems):
             ax = axes[0][k]
@@ -473,7 +473,7 @@ class LoadSession:
                    "Model spectra of the first speed."),
         ))  # fmt: skip
         ms_per = 1000.0 / d.fs
-        fig = new_figure(12, 3.8)
+        fig = new_figure(10.5, 3.8)
         axes = fig.subplots(1, n_ch, squeeze=False)
         for k, p in enumerate(self.problems):
             ax = axes[0][k]
@@ -495,7 +495,7 @@ class LoadSession:
             figure(fig, "Autocorrelation of the whitened residuals against lag in ms, baseline "
                    "and final model, with 99 % bounds"),
         ))  # fmt: skip
-        fig = new_figure(12, 3.8)
+        fig = new_figure(10.5, 3.8)
         axes = fig.subplots(1, n_ch, squeeze=False)
         for k, p in enumerate(self.problems):
             ax = axes[0][k]
