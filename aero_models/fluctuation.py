@@ -38,6 +38,7 @@ from numba.typed import List as NumbaList
 from pydantic import model_validator
 from scipy import integrate, linalg, signal
 
+from aerohandling.core.catalog import CONFIGURATIONS
 from aerohandling.core.config import (
     ConfigError,
     NonNegative,
@@ -53,13 +54,7 @@ from aerohandling.core.config import (
 CHANNELS = ("CY", "CMZ", "CMX", "Cp_L1", "Cp_R1")
 LOAD_CHANNELS = CHANNELS[:3]
 PRESSURE_CHANNELS = CHANNELS[3:]
-CONFIG_NAMES = (
-    "baseline",
-    "roof_side_spoiler",
-    "combi_lamp_spoiler",
-    "combined_spoiler",
-    "combi_lamp_vg",
-)
+CONFIG_NAMES = CONFIGURATIONS  # the shipped configurations, reference first
 #: Seed Fig. 9 bands: full scale 0-1.0 Hz and 1.0-2.15 Hz at 33.3 m/s.
 SEED_BANDS_HZ = ((0.0, 1.0), (1.0, 2.15))
 #: The same bands in St (sqrt(A) = 1.458 m, U = 33.3 m/s).

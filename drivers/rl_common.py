@@ -9,11 +9,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from aerohandling.core.signals import sdlp
+if TYPE_CHECKING:  # numpy only where used: the train CLI's parser reads RewardShaping
+    import numpy as np
 
 # per-channel precision scales (SI) of ObservationScaler: the steady state of a good driver at
 # 120 km/h on the baseline car is ~0.5 mm, 0.3 mrad, 2 mrad/s, 0.03 m/s^2, 5 mrad, 0.3 N m
@@ -61,6 +60,8 @@ class RewardShaping:
             )
 
     def reward(self, y: np.ndarray, psi: np.ndarray, action: np.ndarray) -> np.ndarray:
+        import numpy as np
+
         y, psi, a = (np.abs(np.asarray(v, dtype=float)) for v in (y, psi, action))
         return np.exp(-y / self.sigma_y - psi / self.sigma_psi) - self.w_action * a * a
 
@@ -77,6 +78,9 @@ def evaluate_batched(
     differently). ``act`` maps observations (N, n_obs) to actions (N, 1). Returns per seed the
     SDLP (m, :func:`aerohandling.core.signals.sdlp` of y over the run), completion and the
     action RMS."""
+    import numpy as np
+
+    from aerohandling.core.signals import sdlp
     from aerohandling.envs.config import make_config
     from aerohandling.envs.vector import LaneKeepVectorEnv
     from aerohandling.vehicle import plant as pl

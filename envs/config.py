@@ -8,17 +8,11 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from aerohandling.aero_models.fluctuation import configuration_file, load_fluctuation_config
+from aerohandling.core.catalog import CONFIGURATIONS  # the names, light for the CLI
 from aerohandling.core.config import is_yaml_path
 
 from .scenarios import SCENARIOS
 
-CONFIGURATIONS = (
-    "baseline",
-    "roof_side_spoiler",
-    "combi_lamp_spoiler",
-    "combined_spoiler",
-    "combi_lamp_vg",
-)
 DEFAULT_ACTION_SCALE = {"angle_rate": 1.5, "torque": 8.0}  # rad/s, N m per unit action
 
 

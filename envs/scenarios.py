@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-SCENARIOS = ("straight", "oval", "weave", "crosswind_gust", "lane_change")
+from aerohandling.core.catalog import SCENARIOS  # the names, light for the CLI
 
 
 @dataclass(frozen=True)

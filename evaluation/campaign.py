@@ -51,11 +51,11 @@ from aerohandling import __version__
 from aerohandling.aero_models.fluctuation import configuration_file, load_fluctuation_config
 from aerohandling.core.config import (
     ConfigError,
-    config_path,
     file_sha256,
     is_yaml_path,
     read_yaml,
     resolve_path,
+    shipped_file,
     validate_mapping,
 )
 from aerohandling.drivers.registry import BUILTIN_DRIVERS, driver_source, load_driver_type
@@ -367,9 +367,9 @@ def check_env_options(
 
 
 def load_campaign(path: str | Path | None = None) -> CampaignSpec:
-    """Load a campaign file (default: the shipped ``configs/campaigns/default.yaml``);
-    relative paths in it are taken from its folder (``base_dir``)."""
-    p = Path(path) if path is not None else config_path("campaigns", "default.yaml")
+    """Load a campaign file or a shipped campaign by name (``configs/campaigns/<name>.yaml``;
+    default: ``default``); relative paths in it are taken from its folder (``base_dir``)."""
+    p = shipped_file("default" if path is None else path, "campaigns", "campaign")
     data = read_yaml(p)
     if isinstance(data, dict):
         base = data.get("base_dir")

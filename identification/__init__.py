@@ -9,8 +9,26 @@ Public API (docs/identification.md)::
     run_identify(path, "qum", "out/")     # also writes out/identification.json, report.html
 """
 
-from .api import FORMAT, MODELS, Identification, identify, run_identify, write_outputs
-from .effects import EFFECTS
+import importlib
+from typing import Any
+
+from .models import MODELS  # light: the CLI lists the models without importing numpy
+
+_LAZY = {
+    "FORMAT": "api",
+    "Identification": "api",
+    "identify": "api",
+    "run_identify": "api",
+    "write_outputs": "api",
+    "EFFECTS": "effects",
+}
+
+
+def __getattr__(name: str) -> Any:  # lazy: importing .models must not import the fit
+    if name in _LAZY:
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "EFFECTS",

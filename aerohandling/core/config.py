@@ -23,10 +23,7 @@ from typing import Annotated, Any, TypeVar
 import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, ValidationError, model_validator
 
-import aerohandling.configs as _configs
-
-#: The shipped parameter files (package data ``aerohandling.configs``).
-CONFIG_DIR = Path(_configs.__file__).resolve().parent
+from .catalog import CONFIG_DIR, shipped_names  # CONFIG_DIR: the shipped parameter files
 
 
 class ConfigError(ValueError):
@@ -157,6 +154,26 @@ def load_config(path: str | Path, model: type[M]) -> M:
 def config_path(*parts: str) -> Path:
     """Path of a shipped parameter file, e.g. ``config_path("vehicles", "hatchback.yaml")``."""
     return CONFIG_DIR.joinpath(*parts)
+
+
+def shipped_file(name_or_path: str | os.PathLike, folder: str, what: str) -> Path:
+    """The file behind a command-line value that takes a file or a shipped name: a bare name
+    (no suffix, no folder, not an existing file) is ``configs/<folder>/<name>.yaml``.
+
+    ConfigError naming the value and listing the shipped names (``what``: e.g. ``campaign``)
+    for an unknown name or a missing file."""
+    p = Path(os.fspath(name_or_path)).expanduser()
+    if p.is_file():
+        return p
+    names = shipped_names(folder)
+    if p.suffix == "" and not p.parent.parts:
+        if p.name in names:
+            return config_path(folder, f"{p.name}.yaml")
+        raise ConfigError(
+            f"unknown {what} {p.name!r}: not a file, and the shipped {what}s "
+            f"(configs/{folder}/) are {names}"
+        )
+    raise ConfigError(f"{p}: file not found (or give a shipped {what}: {names})")
 
 
 YAML_SUFFIXES = (".yaml", ".yml")

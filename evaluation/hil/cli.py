@@ -26,8 +26,7 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def add_drive_parser(sub: argparse._SubParsersAction) -> None:
-    from aerohandling.envs.config import CONFIGURATIONS
-    from aerohandling.envs.scenarios import SCENARIOS
+    from aerohandling.core.catalog import CONFIGURATIONS, SCENARIOS  # light: no numpy
 
     dr = sub.add_parser(
         "drive",

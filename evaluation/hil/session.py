@@ -45,10 +45,10 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from aerohandling.core.config import (
-    config_path,
     is_yaml_path,
     read_yaml,
     resolve_path,
+    shipped_file,
     validate_mapping,
 )
 from aerohandling.envs.config import CONFIGURATIONS, make_config
@@ -265,9 +265,7 @@ def is_balanced(trials: list[Trial]) -> bool:
 
 def load_session(path: str | Path) -> SessionSpec:
     """Load a session file; a bare name is looked up in ``configs/sessions/``."""
-    p = Path(path)
-    if not p.exists() and p.suffix == "" and not p.parent.parts:
-        p = config_path("sessions", f"{p.name}.yaml")
+    p = shipped_file(path, "sessions", "session")
     data = read_yaml(p)
     if isinstance(data, dict):  # relative paths in it: from its folder
         base = data.get("base_dir")
