@@ -504,32 +504,49 @@ def run_paper(
     reduced: bool = False,
     campaign_results: str | Path | None = None,
     backend: str = "pool",
+    progress: bool = False,
 ) -> list[Claim]:
-    """Regenerate the figures, check the claims, write PNGs, claims.json and paper.html."""
+    """Regenerate the figures, check the claims, write PNGs, claims.json and paper.html.
+
+    ``progress``: a bar on stderr over the figures, the track test and the page, and the
+    track-test campaign's own bars beneath it (:func:`aerohandling.core.progress.progress_bar`).
+    """
+    from aerohandling.core.progress import progress_bar
+
+    found = None if campaign_results is None else Path(campaign_results) / "summary.json"
+    if found is not None and not found.is_file():  # before minutes of figures
+        raise ValueError(
+            f"--campaign-results {campaign_results}: no summary.json in it (give the output "
+            "folder of `aerohandling evaluate`)"
+        )
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     figures: list[str] = []
     claims: list[Claim] = []
-    for fn in (fig4, fig5_6, fig7_claims):
-        f, c = fn(out)
-        figures.append(f)
-        claims += c
-    for fn in (fig8_11, fig9_10):
-        f, c = fn(out)
-        figures += f
-        claims += c
-    if campaign_results is not None:
-        summary = json.loads((Path(campaign_results) / "summary.json").read_text())
-    else:
-        from aerohandling.evaluation.evaluate import evaluate
+    figs = (fig4, fig5_6, fig7_claims, fig8_11, fig9_10)
+    with progress_bar(len(figs) + 2, "paper", "step", progress) as bar:
+        for fn in figs:
+            bar.set_postfix_str(fn.__name__, refresh=True)
+            f, c = fn(out)
+            figures += [f] if isinstance(f, str) else f
+            claims += c
+            bar.update()
+        bar.set_postfix_str("track test", refresh=True)
+        if found is not None:
+            summary = json.loads(found.read_text())
+        else:
+            from aerohandling.evaluation.evaluate import evaluate
 
-        summary = evaluate(
-            _track_campaign(reduced),
-            out / "track_test",
-            backend=backend,
-            progress=False,
-            exports=(),
-        )
-    claims += track_test(out, summary)
-    write_paper(out, figures, claims)
+            summary = evaluate(
+                _track_campaign(reduced),
+                out / "track_test",
+                backend=backend,
+                progress=progress,
+                exports=(),
+            )
+        claims += track_test(out, summary)
+        bar.update()
+        bar.set_postfix_str("paper.html", refresh=True)
+        write_paper(out, figures, claims)
+        bar.update()
     return claims

@@ -15,12 +15,20 @@ speed or 5 at each of 30/40/50 m/s, 4 cycles or 1 s per run, 400 Hz), generated 
 with the effect injected, identified with the model that lacks it.
 
 Also times one identification of the shipped example (data/examples/ahmed_forced_oscillation,
-QUM and FUM) and of the comma2k19 road segment.
+QUM and FUM) and of the comma2k19 road segment: ``identify()`` in this process (bundle to
+report document), and the whole ``aerohandling identify ... --out DIR`` command as a subprocess
+(interpreter start, imports, fit, report with its figures, exit), the median of
+``--repeats``; that is the figure in the README. ``--timings-only`` skips the detection part.
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -62,16 +70,47 @@ def timings() -> list[tuple[str, float, str]]:
     return out
 
 
+def command_timings(repeats: int) -> list[tuple[str, float]]:
+    """Median wall time of the whole command, as a user runs it."""
+    exe = Path(sys.executable).with_name("aerohandling")
+    cli = str(exe) if exe.exists() else shutil.which("aerohandling")
+    if cli is None:
+        return []
+    out = []
+    for path, model in (
+        (ROOT / "data/examples/ahmed_forced_oscillation.csv.gz", "qum"),
+        (ROOT / "data/real/comma2k19_rav4_segment.csv", "single_track"),
+    ):
+        if not path.exists():
+            continue
+        times = []
+        for _ in range(repeats):
+            with tempfile.TemporaryDirectory() as tmp:
+                cmd = [cli, "identify", str(path), "--model", model, "--out", tmp]
+                t0 = time.perf_counter()
+                subprocess.run([*cmd, "--no-progress"], check=True, stdout=subprocess.DEVNULL)
+                times.append(time.perf_counter() - t0)
+        out.append((f"aerohandling identify {path.name} --model {model}", statistics.median(times)))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one condition per effect")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--null-per-condition", type=int, default=12)
     ap.add_argument("--full", action="store_true", help="full factorial for the effects")
+    ap.add_argument("--repeats", type=int, default=3, help="runs of each whole command")
+    ap.add_argument("--timings-only", action="store_true", help="no detection benchmark")
     args = ap.parse_args()
-    print("timings (best of 2, includes reading the bundle):")
+    print("identify() in this process (best of 2, includes reading the bundle, no files):")
     for name, sec, steps in timings():
         print(f"  {name:60s} {sec:6.2f} s   steps: {steps}")
+    print(f"the whole command, subprocess wall time (median of {args.repeats}):")
+    for name, sec in command_timings(args.repeats):
+        print(f"  {name:60s} {sec:6.2f} s")
+    if args.timings_only:
+        return
     if args.quick:
         kw = {"noises": ("coloured",), "levels": (1.0,), "speeds": ((40.0,),)}
         n_null = 4

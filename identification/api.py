@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from aerohandling.core.files import atomic_write_text
+from aerohandling.core.progress import progress_bar
 from aerohandling.measurements.bundle import Bundle, BundleError, load_bundle
 
 from ._blas import single_threaded_blas
@@ -34,7 +35,7 @@ class Identification:
     session: Session
     result: LoopResult
     report: dict
-    seconds: float
+    seconds: float  # wall time of identify() (bundle to report document; no files, figures)
     log: list[str] = field(default_factory=list)
 
     @property
@@ -45,22 +46,42 @@ class Identification:
         return summary_text(self.report)
 
 
+#: the stages of the progress bar of :func:`run_identify` (``identify``: all but the last)
+STAGES = ("read the bundle", "fit and loop", "report", "figures")
+
+
 def identify(
     data: str | Path | Bundle,
     model: str,
     *,
     max_steps: int = 8,
     verbose: Callable[[str], None] | None = None,
+    progress: bool = False,
 ) -> Identification:
     """Fit ``model`` to the bundle ``data`` (a path or a loaded :class:`Bundle`), trace its
     residual to missing effects, return the result (see docs/identification.md).
 
+    ``progress``: a bar on stderr (:func:`aerohandling.core.progress.progress_bar`) over the
+    stages, the loop's current round and candidate beside it.
+
     Raises :class:`BundleError` on a bad bundle and ``ValueError`` on an unknown model or a
     model that does not fit the bundle's kind."""
+    with progress_bar(len(STAGES) - 1, "identify", "stage", progress) as bar:
+        return _identify(data, model, max_steps, verbose, bar)
+
+
+def _identify(
+    data: str | Path | Bundle,
+    model: str,
+    max_steps: int,
+    verbose: Callable[[str], None] | None,
+    bar: Any,
+) -> Identification:
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}: allowed {', '.join(MODELS)}")
     spec = MODELS[model]
     t0 = time.perf_counter()
+    bar.set_postfix_str(STAGES[0])
     bundle = data if isinstance(data, Bundle) else load_bundle(data)
     if bundle.kind != spec.kind:
         fits = [m for m, s in MODELS.items() if s.kind == bundle.kind]
@@ -68,17 +89,23 @@ def identify(
             f"{bundle.path.name}: model '{model}' applies to {spec.kind} bundles, this one is "
             f"{bundle.kind}; use --model {' or '.join(fits)}"
         )
+    bar.update()
+    bar.set_postfix_str(STAGES[1])
     log: list[str] = []
 
-    def _log(msg: str) -> None:
+    def _log(msg: str) -> None:  # one line per candidate: "round k TERM: dBIC ... -> why"
         log.append(msg)
+        bar.set_postfix_str(msg.strip().split(": ", 1)[0], refresh=True)  # "round k TERM"
         if verbose:
             verbose(msg)
 
     with single_threaded_blas():
         session = spec.build(bundle, model)
         result = session.run_loop(max_steps, _log)
+        bar.update()
+        bar.set_postfix_str(STAGES[2])
         report = build_json(session, result, bundle.path.name, model)
+    bar.update()
     return Identification(
         bundle.path.name, model, session, result, report, time.perf_counter() - t0, log
     )
@@ -87,6 +114,12 @@ def identify(
 def write_outputs(ident: Identification, out_dir: str | Path) -> tuple[Path, Path]:
     """Write ``identification.json`` and ``report.html`` into ``out_dir`` (created if
     needed), each atomically (:func:`aerohandling.core.files.atomic_write_text`)."""
+    return _write_outputs(ident, out_dir, None)
+
+
+def _write_outputs(ident: Identification, out_dir: str | Path, bar: Any) -> tuple[Path, Path]:
+    if bar is not None:
+        bar.set_postfix_str(STAGES[3], refresh=True)
     with single_threaded_blas():
         html = render_html(ident.session, ident.result, ident.report)
     out = Path(out_dir)
@@ -97,14 +130,25 @@ def write_outputs(ident: Identification, out_dir: str | Path) -> tuple[Path, Pat
     return pj, ph
 
 
-def run_identify(data: str | Path, model: str, out_dir: str | Path, **kw: Any) -> Identification:
-    """:func:`identify` then :func:`write_outputs`; a refused input writes nothing (the
-    bundle is validated and identified before ``out_dir`` is created)."""
+def run_identify(
+    data: str | Path,
+    model: str,
+    out_dir: str | Path,
+    *,
+    max_steps: int = 8,
+    verbose: Callable[[str], None] | None = None,
+    progress: bool = False,
+) -> Identification:
+    """:func:`identify` then :func:`write_outputs`, with one progress bar over all
+    :data:`STAGES` (``progress``); a refused input writes nothing (the bundle is validated and
+    identified before ``out_dir`` is created)."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out}: exists and is not a folder")
-    ident = identify(data, model, **kw)
-    write_outputs(ident, out)
+    with progress_bar(len(STAGES), "identify", "stage", progress) as bar:
+        ident = _identify(data, model, max_steps, verbose, bar)
+        _write_outputs(ident, out, bar)
+        bar.update()
     return ident
 
 
@@ -114,6 +158,7 @@ __all__ = [
     "FORMAT",
     "Identification",
     "MODELS",
+    "STAGES",
     "identify",
     "run_identify",
     "write_outputs",

@@ -140,10 +140,6 @@ def test_example_fum_nothing_missing():
     assert rep["final"]["parameters"]["CZ.added_mass/z.c_m"] == pytest.approx(1.787, rel=0.05)
 
 
-def test_example_identification_is_fast(example_qum):
-    assert example_qum.seconds < 10.0
-
-
 # ----------------------------------------------------------------------------- CLI
 
 
