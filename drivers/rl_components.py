@@ -1,14 +1,13 @@
 """The torch / stable-baselines3 parts of the learned driver (``aerohandling.drivers.training``
 imports them only when it trains, so the CLI and the configuration stay light).
 
-Saved policies refer to :class:`ObservationScaler` (and, until loaded with replacements, to
-:class:`LinearSchedule`) by this module's path: keep the names.
+Saved policies refer to :class:`ObservationScaler` (and, until loaded with replacements, older
+ones to :class:`LinearSchedule`) by this module's path: keep the names.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -19,8 +18,10 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.utils import LinearSchedule as SB3LinearSchedule
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
+from aerohandling.core.progress import progress_bar
 from aerohandling.envs.sb3 import SB3VecEnv
 from aerohandling.envs.vector import LaneKeepVectorEnv
 
@@ -177,15 +178,24 @@ def policy_act(policy: Any) -> Callable[[np.ndarray], np.ndarray]:
     return act
 
 
+def linear_schedule(initial: float) -> SB3LinearSchedule:
+    """Learning rate falling linearly from ``initial`` to 0 at the run's last timestep and held
+    at 0 after it: SB3's ``LinearSchedule``, which clamps. SB3 passes ``progress_remaining`` =
+    1 - timesteps / total (computed from the kept counter on resume), below 0 if a run goes past
+    its total."""
+    return SB3LinearSchedule(float(initial), 0.0, 1.0)
+
+
 class LinearSchedule:
-    """Learning rate falling linearly to 0 at the run's total timesteps (SB3 passes the
-    remaining fraction; on resume it computes it from the kept timestep counter)."""
+    """The schedule pickled in policies trained before :func:`linear_schedule` (the shipped one
+    among them): kept so that they unpickle, and resume, under this module's path. Clamped at
+    0 like SB3's; new runs use :func:`linear_schedule`."""
 
     def __init__(self, initial: float) -> None:
         self.initial = float(initial)
 
     def __call__(self, progress_remaining: float) -> float:
-        return self.initial * float(progress_remaining)
+        return self.initial * min(max(float(progress_remaining), 0.0), 1.0)
 
     def __repr__(self) -> str:
         return f"LinearSchedule({self.initial:g})"
@@ -255,15 +265,8 @@ class TqdmCallback(BaseCallback):
         self._last = 0
 
     def _on_training_start(self) -> None:
-        from tqdm.auto import tqdm
-
-        self.bar = tqdm(
-            total=self.total,
-            initial=self.num_timesteps,
-            unit="step",
-            unit_scale=True,
-            dynamic_ncols=True,
-            file=sys.stderr,
+        self.bar = progress_bar(
+            self.total, "train", "step", initial=self.num_timesteps, unit_scale=True
         )
         self._last = self.num_timesteps
 

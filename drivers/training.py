@@ -29,6 +29,7 @@ import json
 import os
 import re
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -154,12 +155,37 @@ class TrainConfig:
 @dataclass
 class TrainResult:
     model_path: str
-    timesteps: int
+    timesteps: int  # trained, a resumed run's included: the policy's counter
     start_timesteps: int  # 0, or the resumed checkpoint's
     wall_s: float  # of learn(), this invocation
     steps_per_s: float
     eval_history: list[dict[str, float]]
     out_dir: str
+    requested_timesteps: int = 0  # --timesteps; ``timesteps`` rounds it up to whole rollouts
+    rollout_timesteps: int | None = None  # env-steps per learn() iteration (None: per episode)
+
+
+def rollout_timesteps(algo: str, model: Any) -> int | None:
+    """Env-steps one iteration of SB3's ``learn()`` loop collects: PPO a rollout of
+    ``n_steps`` x ``n_envs``, SAC ``train_freq`` steps x ``n_envs``; None for a ``train_freq``
+    in episodes (no fixed size)."""
+    if algo == "ppo":
+        return int(model.n_steps) * int(model.n_envs)
+    from stable_baselines3.common.type_aliases import TrainFrequencyUnit
+
+    freq = model.train_freq
+    if freq.unit != TrainFrequencyUnit.STEP:
+        return None
+    return int(freq.frequency) * int(model.n_envs)
+
+
+def planned_timesteps(requested: int, start: int, per_rollout: int | None) -> int:
+    """The timestep counter at which ``learn()`` stops: SB3 runs whole rollouts until the
+    counter reaches its total, so from ``start`` the ``requested`` total rounds up to
+    ``start`` + a whole number of rollouts (``requested`` itself when the size is unknown)."""
+    if per_rollout is None or requested <= start:
+        return int(requested)
+    return int(start) + -(-(int(requested) - int(start)) // int(per_rollout)) * int(per_rollout)
 
 
 def set_threads(threads: int | None) -> int:
@@ -172,6 +198,25 @@ def set_threads(threads: int | None) -> int:
     n = 1 if threads is None else max(1, min(int(threads), cores))
     th.set_num_threads(n)
     return n
+
+
+def timesteps_text(
+    algo: str,
+    timesteps: int,
+    requested: int,
+    per_rollout: int | None,
+    start: int = 0,
+    done: bool = True,
+) -> str:
+    """``trained ppo for N timesteps`` and why N is not the request, as the CLI says it."""
+    text = f"{'trained' if done else 'training'} {algo} for {timesteps} timesteps"
+    why = []
+    if start:
+        why.append(f"resumed at {start}")
+    if timesteps != requested:
+        size = f"{per_rollout} env-steps" if per_rollout else "one episode per car"
+        why.append(f"requested {requested}, rounded up to whole rollouts of {size}")
+    return text + (f" ({'; '.join(why)})" if why else "")
 
 
 def _algo_class(algo: str):
@@ -190,7 +235,7 @@ def _build_model(cfg: TrainConfig, env: Any, opts: dict[str, Any], tb: str | Non
 
     from aerohandling.envs.config import make_config
 
-    from .rl_components import LinearSchedule, ObservationScaler
+    from .rl_components import ObservationScaler, linear_schedule
 
     env_cfg = make_config(**opts)
     offset, scale = observation_scaling(env_cfg.preview_distances, env_cfg.speed)
@@ -207,7 +252,7 @@ def _build_model(cfg: TrainConfig, env: Any, opts: dict[str, Any], tb: str | Non
     else:
         hp = {**SAC_DEFAULTS, **cfg.hyperparameters}
     if cfg.lr_schedule == "linear":
-        hp["learning_rate"] = LinearSchedule(float(hp["learning_rate"]))
+        hp["learning_rate"] = linear_schedule(float(hp["learning_rate"]))
     return _algo_class(cfg.algo)(
         "MlpPolicy",
         env,
@@ -267,13 +312,19 @@ def _load_for_resume(cfg: TrainConfig, env: Any, tb: str | None):
     return model
 
 
-def train(cfg: TrainConfig) -> TrainResult:
+def train(cfg: TrainConfig, log: Callable[[str], None] | None = None) -> TrainResult:
     """Train (or resume) and save ``<out_dir>/final.zip``; checkpoints every
     ``checkpoint_every`` env-steps in ``<out_dir>/checkpoints`` (``ckpt_<steps>_steps.zip``,
     for SAC with the replay buffer), TensorBoard events in ``<out_dir>/tb``, the best held-out
-    policy in ``<out_dir>/best.zip`` and a JSON summary in ``<out_dir>/train_summary.json``."""
+    policy in ``<out_dir>/best.zip`` and a JSON summary in ``<out_dir>/train_summary.json``.
+
+    ``total_timesteps`` is rounded up to whole rollouts (:func:`planned_timesteps`: SB3 stops
+    only after the rollout that reaches it); the linear schedule ends at 0 on the rounded
+    total. ``log`` gets one line before training starts, saying how many timesteps."""
     cfg.validate()
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+
+    from aerohandling.core.files import atomic_write_text
 
     from .rl_components import EvalCallback, TqdmCallback, make_vec_env
 
@@ -289,14 +340,17 @@ def train(cfg: TrainConfig) -> TrainResult:
         else _build_model(cfg, env, opts, tb)
     )
     start = int(model.num_timesteps)
-    remaining = int(cfg.total_timesteps) - start
-    if remaining <= 0:
+    if int(cfg.total_timesteps) <= start:
         raise ValueError(
             f"--resume {cfg.resume}: already at {start} timesteps, not below "
             f"--timesteps {cfg.total_timesteps}"
         )
     if cfg.resume is not None:
         model.set_random_seed(cfg.seed + start)  # fresh exploration noise, reproducible
+    per_rollout = rollout_timesteps(cfg.algo, model)
+    planned = planned_timesteps(cfg.total_timesteps, start, per_rollout)
+    if log is not None:
+        log(timesteps_text(cfg.algo, planned, cfg.total_timesteps, per_rollout, start, False))
     setattr(model, META_KEY, _meta(cfg, opts, threads))
     callbacks = [
         CheckpointCallback(
@@ -312,10 +366,10 @@ def train(cfg: TrainConfig) -> TrainResult:
         evaluator = EvalCallback(cfg.eval_every, out, cfg.eval_seeds, cfg.eval_duration, eval_opts)
         callbacks.append(evaluator)
     if cfg.progress:
-        callbacks.append(TqdmCallback(cfg.total_timesteps))
+        callbacks.append(TqdmCallback(planned))
     t0 = time.perf_counter()
     model.learn(
-        remaining,
+        planned - start,
         callback=CallbackList(callbacks),
         reset_num_timesteps=cfg.resume is None,
         tb_log_name=cfg.algo,
@@ -332,9 +386,17 @@ def train(cfg: TrainConfig) -> TrainResult:
         history = evaluator.history
     done = int(model.num_timesteps) - start
     res = TrainResult(
-        str(final), int(model.num_timesteps), start, wall, done / wall, history, str(out)
+        str(final),
+        int(model.num_timesteps),
+        start,
+        wall,
+        done / wall,
+        history,
+        str(out),
+        int(cfg.total_timesteps),
+        per_rollout,
     )
     summary = {**asdict(res), "config": {**asdict(cfg), "env_options": opts}}
-    (out / "train_summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    atomic_write_text(out / "train_summary.json", json.dumps(summary, indent=2, default=str) + "\n")
     env.close()
     return res
