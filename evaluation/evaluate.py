@@ -8,22 +8,22 @@ from pathlib import Path
 from typing import Any
 
 from aerohandling.core.files import atomic_write_text
+from aerohandling.core.progress import progress_bar
 
 from .campaign import CampaignSpec, code_version, load_campaign
 from .report import render_report
 from .runner import run_campaign
 from .stats import claim_drivers, summarise, summary_json
 from .store import ResultStore
+from .traces import SERIES
 
 DEFAULT_OUT = Path("results") / "default"
+#: ``--export`` formats of the metric table
+EXPORTS = ("csv", "parquet")
 
 
 def _progress(total: int, skipped: int):
-    from tqdm import tqdm
-
-    return tqdm(
-        total=total, desc="runs", unit="run", dynamic_ncols=True, postfix={"resumed": skipped}
-    )
+    return progress_bar(total, "runs", "run", postfix={"resumed": skipped})
 
 
 def evaluate(
@@ -34,9 +34,21 @@ def evaluate(
     ray_address: str | None = None,
     progress: bool = True,
     exports: tuple[str, ...] = ("csv", "parquet"),
+    series: str = "all",
 ) -> dict[str, Any]:
-    """Run (or resume) a campaign into ``out`` and write its outputs; returns the summary."""
+    """Run (or resume) a campaign into ``out`` and write its outputs; returns the summary.
+
+    ``campaign``: a :class:`CampaignSpec`, a campaign file or a shipped campaign name
+    (default ``default``); ``progress``: bars on stderr over the runs, then over statistics,
+    exports and report (:func:`aerohandling.core.progress.progress_bar`); ``series``: which
+    runs keep their time series in ``out/traces`` (``all``, ``first`` seed, ``none``; see
+    :mod:`aerohandling.evaluation.traces`)."""
     spec = campaign if isinstance(campaign, CampaignSpec) else load_campaign(campaign)
+    if series not in SERIES:
+        raise ValueError(f"unknown --export-series {series!r}: allowed {list(SERIES)}")
+    bad = [f for f in exports if f not in EXPORTS]
+    if bad:
+        raise ValueError(f"unknown export format {bad[0]!r}: allowed {list(EXPORTS)}")
     out_dir = Path(out)
     t0 = time.perf_counter()
     version = code_version()
@@ -50,17 +62,22 @@ def evaluate(
             workers,
             ray_address,
             _progress if progress else None,
+            series,
         )
+        bar = progress_bar(2 + len(exports), "outputs", "stage", progress)
+        bar.set_postfix_str("statistics")
         rows = store.metric_rows(spec.name)
         summary = summary_json(spec, summarise(spec, rows))
+        bar.update()
         for fmt in exports:
+            bar.set_postfix_str(fmt, refresh=True)
             if fmt == "csv":
                 store.export_csv(out_dir / "metrics.csv", spec.name)
-            elif fmt == "parquet":
-                store.export_parquet(out_dir / "metrics.parquet", spec.name)
             else:
-                raise ValueError(f"unknown export format {fmt!r}: allowed ['csv', 'parquet']")
-    wall = time.perf_counter() - t0
+                store.export_parquet(out_dir / "metrics.parquet", spec.name)
+            bar.update()
+    bar.set_postfix_str("report", refresh=True)
+    wall = time.perf_counter() - t0  # runs, statistics and exports (the report follows)
     summary["run_counts"] = counts
     summary["wall_s"] = wall
     summary["code_version"] = version
@@ -72,6 +89,8 @@ def evaluate(
         "wall time s": f"{wall:.1f}",
     }
     atomic_write_text(out_dir / "report.html", render_report(spec, summary, out_dir, info))
+    bar.update()
+    bar.close()
     return summary
 
 
@@ -104,4 +123,4 @@ def verdict_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["DEFAULT_OUT", "evaluate", "verdict_table"]
+__all__ = ["DEFAULT_OUT", "EXPORTS", "evaluate", "verdict_table"]

@@ -7,13 +7,13 @@ import html
 import io
 from pathlib import Path
 from typing import Any
-from urllib.parse import unquote
 
 import numpy as np
 from scipy.signal import welch
 
 from .campaign import CampaignSpec
 from .stats import claim_drivers
+from .traces import load_traces
 
 _CSS = """
 body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1100px;color:#222}
@@ -49,15 +49,6 @@ def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return "nan" if not np.isfinite(v) else f"{v:.4g}"
     return html.escape(str(v))
-
-
-def _traces(out_dir: Path) -> dict[tuple[str, str, str], dict[str, np.ndarray]]:
-    out = {}
-    for p in sorted((out_dir / "traces").glob("*.npz")):
-        scenario, cfg, drv = p.stem.split("__")
-        with np.load(p) as z:
-            out[(scenario, unquote(cfg), drv)] = {k: z[k] for k in z.files}
-    return out
 
 
 def _bars(spec: CampaignSpec, summary: dict[str, Any]) -> str:
@@ -239,7 +230,7 @@ def render_report(
     spec: CampaignSpec, summary: dict[str, Any], out_dir: Path, info: dict[str, Any]
 ) -> str:
     """The report page as a string (``summary`` is the summary.json document)."""
-    traces = _traces(out_dir)
+    traces = load_traces(out_dir, spec.seed_list[0])
     meta = "".join(f"<li>{html.escape(k)}: {html.escape(str(v))}</li>" for k, v in info.items())
     return f"""<!DOCTYPE html><html><head><meta charset="utf-8">
 <title>aerohandling evaluation: {html.escape(spec.name)}</title><style>{_CSS}</style></head><body>

@@ -16,12 +16,10 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
-from urllib.parse import quote
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from aerohandling.core.files import atomic_write
 from aerohandling.drivers.base import ReportsDiagnostics
 from aerohandling.drivers.registry import build_driver
 from aerohandling.drivers.rollout import rollout
@@ -34,9 +32,9 @@ from aerohandling.evaluation.metrics import (
 
 from .campaign import CampaignSpec, check_stored_files
 from .store import ResultStore, RunKey, RunResult
+from .traces import TRACE_CHANNELS, keeps_series, save_trace
 
 BACKENDS = ("inline", "pool", "ray")
-TRACE_CHANNELS = ("t", "y", "r", "a_y", "delta_sw", "T_sw", "M_z_aero", "M_x_aero", "F_y_aero")
 
 
 @dataclass(frozen=True)
@@ -94,18 +92,6 @@ def _execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> Ru
     return RunOutput(result, trace)
 
 
-def _trace_path(out_dir: Path, key: RunKey) -> Path:
-    # a configuration given as a path holds '/': percent-encode it (plain names are unchanged)
-    cfg = quote(key.configuration, safe="")
-    return out_dir / "traces" / f"{key.scenario}__{cfg}__{key.driver}.npz"
-
-
-def _save_trace(out_dir: Path, key: RunKey, trace: dict[str, np.ndarray]) -> None:
-    atomic_write(
-        _trace_path(out_dir, key), lambda fh: np.savez_compressed(fh, **trace), binary=True
-    )
-
-
 def run_campaign(
     spec: CampaignSpec,
     store: ResultStore,
@@ -115,8 +101,10 @@ def run_campaign(
     workers: int | None = None,
     ray_address: str | None = None,
     progress: Callable[[int, int], Any] | None = None,
+    series: str = "all",
 ) -> dict[str, int]:
-    """Run every run of ``spec`` that the store does not hold yet; returns counts."""
+    """Run every run of ``spec`` that the store does not hold yet; returns counts. ``series``:
+    which runs write their time series (``aerohandling.evaluation.traces``)."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: allowed {list(BACKENDS)}")
     keys = spec.runs(code_version)
@@ -124,7 +112,7 @@ def run_campaign(
     check_stored_files(spec, store, code_version)  # a changed configuration file: refuse
     todo = [k for k in keys if k.as_tuple() not in done]
     first_seed = spec.seed_list[0]
-    jobs = [(k, k.seed == first_seed) for k in todo]  # keep traces of the first seed only
+    jobs = [(k, keeps_series(series, k, first_seed)) for k in todo]
     data = spec.model_dump()
     counts = {"total": len(keys), "skipped": len(keys) - len(todo), "ran": 0, "terminated": 0}
     bar = progress(len(todo), counts["skipped"]) if progress else None
@@ -132,7 +120,7 @@ def run_campaign(
     def finish(out: RunOutput) -> None:
         store.write_run(out.result)
         if out.trace is not None:
-            _save_trace(out_dir, out.result.key, out.trace)
+            save_trace(out_dir, out.result.key, out.trace)
         counts["ran"] += 1
         counts["terminated"] += int(out.result.terminated)
         if bar is not None:

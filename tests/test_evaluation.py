@@ -15,6 +15,7 @@ from aerohandling.evaluation.campaign import CampaignSpec, load_campaign
 from aerohandling.evaluation.evaluate import evaluate
 from aerohandling.evaluation.stats import decide, mean_ci, paired_relative_change
 from aerohandling.evaluation.store import ResultStore, RunKey, RunResult, StoreError
+from aerohandling.evaluation.traces import TRACE_CHANNELS, load_traces, trace_path
 
 SMALL = {
     "name": "small",
@@ -104,6 +105,19 @@ def test_campaign_verdicts_store_and_resume(tmp_path):
     assert np.isfinite(m[("baseline", "on_centre_torque_gradient_0g")]["mean"])
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") >= 4 and "claims" in html.lower()
+    # every run's time series (the default --export-series all), one file per run
+    files = sorted((out / "traces").glob("*.npz"))
+    assert len(files) == 12
+    with sqlite3.connect(out / "results.sqlite") as conn:
+        rows = conn.execute("SELECT scenario, configuration, driver, seed, steps FROM runs")
+        for scenario, cfg, drv, seed, steps in rows.fetchall():
+            key = RunKey("small", cfg, drv, scenario, seed, "")
+            with np.load(trace_path(out, key)) as z:
+                assert set(z.files) == set(TRACE_CHANNELS)
+                assert z["t"].dtype == np.float32 and len(z["t"]) == steps + 1
+    first = load_traces(out, seed=0)[("straight", "baseline", "hands_on")]["y"]
+    other = load_traces(out, seed=2)[("straight", "baseline", "hands_on")]["y"]
+    assert first.shape == other.shape and not np.array_equal(first, other)
     # resume: nothing is redone, nothing lost
     s2 = evaluate(_spec(), out, backend="inline", progress=False)
     assert s2["run_counts"]["ran"] == 0 and s2["run_counts"]["skipped"] == 12
@@ -114,6 +128,24 @@ def test_campaign_verdicts_store_and_resume(tmp_path):
     import pyarrow.parquet as pq
 
     assert pq.read_table(out / "metrics.parquet").num_rows > 12 * 5
+
+
+def test_export_series_first_and_none(tmp_path):
+    spec = _spec(seeds=[4, 1], scenarios={"straight": SMALL["scenarios"]["straight"]})
+    evaluate(spec, tmp_path / "first", backend="inline", progress=False, series="first")
+    names = sorted(p.name for p in (tmp_path / "first" / "traces").glob("*.npz"))
+    assert names == [
+        "straight__baseline__hands_on__seed4.npz",
+        "straight__combi_lamp_vg__hands_on__seed4.npz",
+    ]  # the campaign's first seed, as listed
+    evaluate(spec, tmp_path / "none", backend="inline", progress=False, series="none")
+    assert not (tmp_path / "none" / "traces").exists()
+    assert (tmp_path / "none" / "report.html").is_file()
+    with pytest.raises(ValueError, match=r"--export-series 'some'.*\['all', 'first', 'none'\]"):
+        evaluate(spec, tmp_path / "x", backend="inline", progress=False, series="some")
+    with pytest.raises(ValueError, match=r"unknown export format 'xlsx'"):
+        evaluate(spec, tmp_path / "x", backend="inline", progress=False, exports=("xlsx",))
+    assert not (tmp_path / "x").exists()  # refused before any run
 
 
 def test_interrupted_campaign_resumes_without_redoing(tmp_path, monkeypatch):

@@ -27,10 +27,10 @@ from aerohandling.core.config import ConfigError, config_path
 from aerohandling.drivers.registry import build_driver, driver_types
 from aerohandling.evaluation.campaign import CampaignSpec, code_version, load_campaign
 from aerohandling.evaluation.metrics import get_metric, registered_metric_names
-from aerohandling.evaluation.report import _traces
-from aerohandling.evaluation.runner import _trace_path, metric_names_for, run_campaign
+from aerohandling.evaluation.runner import metric_names_for, run_campaign
 from aerohandling.evaluation.stats import summarise
 from aerohandling.evaluation.store import ResultStore, RunKey
+from aerohandling.evaluation.traces import load_traces, trace_path
 
 PLUGIN = "ah_ext_demo"  # the user's module
 
@@ -286,7 +286,7 @@ def test_campaign_with_custom_driver_metric_and_files(campaign):
     for cfg in CAMPAIGN["configurations"]:
         for drv in ("ep", "mod"):
             key = RunKey("ext", cfg, drv, "straight", 3, version)
-            with np.load(_trace_path(out, key)) as z:
+            with np.load(trace_path(out, key)) as z:
                 y = z["y"]  # float32; |.| and max commute with rounding to float32
             peak = m[(cfg, drv, "lane_offset_peak")]
             assert np.float32(peak) == np.max(np.abs(y)) and 0.0 < peak < 0.85
@@ -295,7 +295,7 @@ def test_campaign_with_custom_driver_metric_and_files(campaign):
     for (cfg, drv, metric), v in m.items():
         if cfg == "cfgs/baseline_copy.yaml":
             assert v == m[("baseline", drv, metric)], (drv, metric)
-    traces = _traces(out)  # the report finds the traces of a path-named configuration
+    traces = load_traces(out)  # the report finds the traces of a path-named configuration
     mz = {c: np.std(traces[("straight", c, "ep")]["M_z_aero"]) for c in CAMPAIGN["configurations"]}
     assert mz["cfgs/baseline_copy.yaml"] == mz["baseline"]
     assert mz["cfgs/vg_large.yaml"] < mz["combi_lamp_vg"] < mz["baseline"]

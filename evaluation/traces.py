@@ -1,0 +1,86 @@
+"""Time series of campaign runs: one compressed ``.npz`` per run in ``OUT/traces/``.
+
+File name ``<scenario>__<configuration>__<driver>__seed<seed>.npz``; a configuration given as
+a path is percent-encoded (``studies%2Fvg_large.yaml``), plain names are unchanged. Each file
+holds the :data:`TRACE_CHANNELS` of the run's record (``aerohandling.drivers.rollout``) as
+float32 arrays of one length, SI units, ``t`` in s from the start of the run.
+
+Which runs keep theirs (``aerohandling evaluate --export-series``, :data:`SERIES`): ``all``
+(default), ``first`` (the campaign's first seed only: what the report plots) or ``none``.
+A resumed run's file stays as its first invocation wrote it.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import TYPE_CHECKING
+from urllib.parse import quote, unquote
+
+if TYPE_CHECKING:  # the CLI's parser reads SERIES: no numpy, no store at import
+    import numpy as np
+
+    from .store import RunKey
+
+#: the channels kept per run (names of the rollout record)
+TRACE_CHANNELS = ("t", "y", "r", "a_y", "delta_sw", "T_sw", "M_z_aero", "M_x_aero", "F_y_aero")
+#: ``--export-series`` values
+SERIES = ("all", "first", "none")
+_SEED = re.compile(r"seed(\d+)")
+
+
+def trace_path(out_dir: str | Path, key: RunKey) -> Path:
+    """Where the run ``key`` keeps its time series."""
+    cfg = quote(key.configuration, safe="")  # a path holds '/'
+    return Path(out_dir) / "traces" / f"{key.scenario}__{cfg}__{key.driver}__seed{key.seed}.npz"
+
+
+def keeps_series(series: str, key: RunKey, first_seed: int) -> bool:
+    """Whether the run ``key`` writes its time series under ``--export-series series``."""
+    if series not in SERIES:
+        raise ValueError(f"unknown --export-series {series!r}: allowed {list(SERIES)}")
+    return series == "all" or (series == "first" and key.seed == first_seed)
+
+
+def save_trace(out_dir: str | Path, key: RunKey, trace: dict[str, np.ndarray]) -> None:
+    """Write one run's time series atomically (:func:`aerohandling.core.files.atomic_write`)."""
+    import numpy as np
+
+    from aerohandling.core.files import atomic_write
+
+    atomic_write(trace_path(out_dir, key), lambda fh: np.savez_compressed(fh, **trace), binary=True)
+
+
+def load_traces(
+    out_dir: str | Path, seed: int | None = None
+) -> dict[tuple[str, str, str], dict[str, np.ndarray]]:
+    """The time series in ``out_dir/traces`` of one seed per (scenario, configuration,
+    driver): ``seed``, or the lowest seed present when None. Files of other names are
+    ignored."""
+    import numpy as np
+
+    chosen: dict[tuple[str, str, str], tuple[int, Path]] = {}
+    for p in sorted((Path(out_dir) / "traces").glob("*.npz")):
+        parts = p.stem.split("__")
+        m = _SEED.fullmatch(parts[-1])
+        if len(parts) != 4 or m is None:
+            continue
+        group = (parts[0], unquote(parts[1]), parts[2])
+        s = int(m[1])
+        if (seed is None or s == seed) and (group not in chosen or s < chosen[group][0]):
+            chosen[group] = (s, p)
+    out = {}
+    for group, (_, p) in sorted(chosen.items()):
+        with np.load(p) as z:
+            out[group] = {k: z[k] for k in z.files}
+    return out
+
+
+__all__ = [
+    "SERIES",
+    "TRACE_CHANNELS",
+    "keeps_series",
+    "load_traces",
+    "save_trace",
+    "trace_path",
+]
