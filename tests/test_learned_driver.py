@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import zipfile
 from pathlib import Path
 
@@ -12,8 +13,9 @@ from aerohandling.cli import main
 from aerohandling.drivers.base import Driver
 from aerohandling.drivers.learned import DEFAULT_POLICY, LearnedDriver
 from aerohandling.drivers.rl_common import OBS_NAMES_BASE, RewardShaping, evaluate_batched
+from aerohandling.drivers.rl_components import LinearSchedule, linear_schedule
 from aerohandling.drivers.rollout import rollout
-from aerohandling.drivers.training import TrainConfig
+from aerohandling.drivers.training import TrainConfig, planned_timesteps, timesteps_text
 from aerohandling.envs.lane_keep import LaneKeepEnv
 from aerohandling.evaluation.metrics import sdlp
 
@@ -235,6 +237,48 @@ def test_train_cli_checkpoint_tensorboard_resume(tmp_path: Path, capsys) -> None
     sac = ["train", "--algo", "sac", "--timesteps", "1024", "--resume", ck, "--out", str(out)]
     assert main([*sac, "--no-progress"]) == 2
     assert "a ppo checkpoint" in capsys.readouterr().err
+
+
+def test_learning_rate_schedule_is_never_negative() -> None:
+    # SB3 passes progress_remaining = 1 - timesteps / total: below 0 past the total
+    for schedule in (linear_schedule(3e-4), LinearSchedule(3e-4)):  # new runs; older pickles
+        assert schedule(1.0) == 3e-4 and schedule(0.0) == 0.0 and schedule(-0.2288) == 0.0
+        values = [schedule(float(p)) for p in np.linspace(1.0, -1.0, 401)]
+        assert min(values) == 0.0 and max(values) == 3e-4
+        assert all(a >= b for a, b in zip(values, values[1:], strict=False))  # falls, then 0
+
+
+def test_timesteps_round_up_to_whole_rollouts() -> None:
+    assert planned_timesteps(20_000, 0, 256 * 32) == 24_576  # the example
+    assert planned_timesteps(3_000_000, 0, 256 * 32) == 3_006_464  # the shipped run
+    assert planned_timesteps(16_384, 0, 8192) == 16_384  # a multiple stays
+    assert planned_timesteps(768, 256, 256) == 768  # resumed on a rollout boundary
+    assert planned_timesteps(700, 300, 256) == 812  # resumed mid-rollout: whole ones from there
+    assert planned_timesteps(1000, 0, None) == 1000  # SAC with train_freq in episodes
+    text = timesteps_text("ppo", 24_576, 20_000, 8192)
+    assert text == (
+        "trained ppo for 24576 timesteps (requested 20000, rounded up to whole rollouts of "
+        "8192 env-steps)"
+    )
+
+
+def test_train_cli_states_the_timesteps_it_trains(tmp_path: Path, capsys) -> None:
+    from stable_baselines3 import PPO
+
+    out = tmp_path / "run"
+    assert main(_tiny(out, "--timesteps", "300", "--eval-every", "0")) == 0
+    text = capsys.readouterr().out
+    why = "(requested 300, rounded up to whole rollouts of 256 env-steps)"
+    assert f"training ppo for 512 timesteps {why}" in text  # said before it starts
+    assert f"trained ppo for 512 timesteps {why}" in text
+    summary = json.loads((out / "train_summary.json").read_text())
+    assert (summary["timesteps"], summary["requested_timesteps"]) == (512, 300)
+    model = PPO.load(out / "final.zip", device="cpu")
+    assert model.num_timesteps == 512 == LearnedDriver(out / "final.zip").meta["timesteps"]
+    # the schedule ends at 0 on the timesteps trained: the last update's rate, kept by the
+    # optimizer, is 0, not negative
+    assert model._current_progress_remaining == 0.0
+    assert model.policy.optimizer.param_groups[0]["lr"] == 0.0
 
 
 @pytest.mark.parametrize(

@@ -1,19 +1,44 @@
-"""The ``aerohandling`` command line. Subcommands are thin: parse, call the library, print."""
+"""The ``aerohandling`` command line. Subcommands are thin: parse, call the library, print.
+
+Building the parser imports no numerical module (no numpy, scipy, torch, casadi, numba,
+matplotlib; ``tests/test_cli.py`` checks): ``--help`` and ``--version`` answer at interpreter
+speed (``benchmarks/bench_cli.py``) and each command imports what it runs. Durations the
+commands print are wall time of the whole command, from :func:`main` on.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from collections.abc import Sequence
 
-from aerohandling import __version__
 from aerohandling.core.argtypes import int_at_least, key_value, positive
-from aerohandling.core.config import ConfigError
-from aerohandling.evaluation.store import StoreError
+from aerohandling.core.catalog import shipped_names
+
+
+class _Version(argparse.Action):
+    """``--version``: reads the installed version only when asked (importlib.metadata)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs) -> None:
+        super().__init__(option_strings, dest, nargs=0, help="show the version and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        from aerohandling import __version__
+
+        print(f"aerohandling {__version__}")
+        parser.exit()
+
+
+def _elapsed(args: argparse.Namespace) -> float:
+    """Seconds since :func:`main` began: the whole command (imports, run, report)."""
+    return time.perf_counter() - args.started
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     import numpy as np
+
+    from aerohandling import __version__
 
     from .demo import format_figures, run_demo
 
@@ -47,25 +72,32 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         ray_address=args.ray_address,
         progress=not args.no_progress,
         exports=exports,
+        series=args.export_series,
     )
     out = args.out or DEFAULT_OUT
     c = summary["run_counts"]
     print(
         f"campaign {summary['campaign']}: {c['ran']} runs done, {c['skipped']} resumed from the "
-        f"store, {c['terminated']} left the lane; {summary['wall_s']:.1f} s"
+        f"store, {c['terminated']} left the lane; {_elapsed(args):.1f} s"
     )
     print(verdict_table(summary))
-    print(f"wrote {out}/summary.json, {out}/report.html, {out}/results.sqlite")
+    files = [f"{out}/summary.json", f"{out}/report.html", f"{out}/results.sqlite"]
+    files += [f"{out}/metrics.{e}" for e in exports]
+    if args.export_series != "none":
+        files.append(f"{out}/traces/ (time series: --export-series {args.export_series})")
+    print(f"wrote {', '.join(files)}")
     return 0
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
     from aerohandling.identification import run_identify
 
-    ident = run_identify(args.data, args.model, args.out, max_steps=args.max_steps)
+    ident = run_identify(
+        args.data, args.model, args.out, max_steps=args.max_steps, progress=not args.no_progress
+    )
     print(ident.summary())
     print(
-        f"wrote {args.out}/identification.json and {args.out}/report.html ({ident.seconds:.1f} s)"
+        f"wrote {args.out}/identification.json and {args.out}/report.html ({_elapsed(args):.1f} s)"
     )
     return 0
 
@@ -86,7 +118,16 @@ def _add_identify(sub: argparse._SubParsersAction) -> None:
     ident.add_argument("--model", required=True, choices=list(MODELS), help="base model")
     ident.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     ident.add_argument("--max-steps", type=int, default=8, help="most effects to add (default 8)")
+    _add_no_progress(ident)
     ident.set_defaults(func=_cmd_identify)
+
+
+def _add_no_progress(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress bar (bars go to stderr, and only when it is a terminal)",
+    )
 
 
 def _count(text: str) -> int:
@@ -123,7 +164,7 @@ def _group(text: str) -> tuple[int, dict[str, object]]:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from aerohandling.drivers.training import RewardShaping, TrainConfig, train
+    from aerohandling.drivers.training import RewardShaping, TrainConfig, timesteps_text, train
 
     env_options = dict(args.env_option or [])
     for key, value in (
@@ -155,11 +196,14 @@ def _cmd_train(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         tensorboard=not args.no_tensorboard,
     )
-    res = train(cfg)
-    start = f" (resumed at {res.start_timesteps})" if res.start_timesteps else ""
+    res = train(cfg, log=lambda line: print(line, flush=True))
+    done = timesteps_text(
+        args.algo, res.timesteps, res.requested_timesteps, res.rollout_timesteps,
+        res.start_timesteps,
+    )  # fmt: skip
     print(
-        f"trained {args.algo} for {res.timesteps} timesteps{start} in {res.wall_s:.1f} s "
-        f"({res.steps_per_s:.0f} env-steps/s); policy {res.model_path}"
+        f"{done} in {_elapsed(args):.1f} s (learning {res.wall_s:.1f} s, "
+        f"{res.steps_per_s:.0f} env-steps/s); policy {res.model_path}"
     )
     if res.eval_history:
         e = res.eval_history[-1]
@@ -191,7 +235,8 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:
         "--timesteps",
         type=_count,
         default=d.total_timesteps,
-        help=f"total env-steps, a resumed run's included (default {d.total_timesteps:.0e})",
+        help="total env-steps, a resumed run's included, rounded up to whole rollouts "
+        f"(n_steps x n-envs for PPO; default {d.total_timesteps:.0e})",
     )
     tr.add_argument("--seed", type=int, default=d.seed, help=f"(default {d.seed})")
     tr.add_argument("--out", default=None, help="output folder (default runs/lane_keep_ALGO)")
@@ -294,7 +339,7 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="torch threads, capped at the core count (default 1)",
     )
-    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_no_progress(run)
     run.add_argument("--no-tensorboard", action="store_true", help="no TensorBoard logs")
     tr.set_defaults(func=_cmd_train)
 
@@ -312,11 +357,13 @@ def _add_drive_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from aerohandling.evaluation.traces import SERIES  # light: no numpy at import
+
     parser = argparse.ArgumentParser(
         prog="aerohandling",
         description="Driver-in-the-loop handling evaluation with unsteady aerodynamic loads.",
     )
-    parser.add_argument("--version", action="version", version=f"aerohandling {__version__}")
+    parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     demo = sub.add_parser(
@@ -346,11 +393,17 @@ def build_parser() -> argparse.ArgumentParser:
         "evaluate",
         help="run an evaluation campaign (default: baseline vs combi_lamp_vg) and report",
         description="Run (or resume) a campaign of configurations x drivers x seeds x scenarios "
-        "and write summary.json, report.html, the SQLite store and CSV/Parquet exports. With no "
-        "arguments: the default campaign (configs/campaigns/default.yaml) into results/default.",
+        "and write summary.json, report.html, the SQLite store, CSV/Parquet exports and each "
+        "run's time series (traces/). With no arguments: the default campaign "
+        "(configs/campaigns/default.yaml) into results/default. See docs/evaluation.md.",
     )
     ev.add_argument(
-        "--campaign", default=None, help="campaign YAML file (default: the shipped one)"
+        "--campaign",
+        default=None,
+        metavar="FILE|NAME",
+        help="campaign YAML file, or a shipped name: "
+        + ", ".join(shipped_names("campaigns"))
+        + " (configs/campaigns/; default: default)",
     )
     ev.add_argument("--out", default=None, help="output folder (default results/default)")
     ev.add_argument(
@@ -366,9 +419,17 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--export",
         default="csv,parquet",
-        help="comma-separated exports: csv, parquet (default both; '' for none)",
+        help="comma-separated exports of the metric table: csv, parquet (default both; '' for "
+        "none)",
     )
-    ev.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ev.add_argument(
+        "--export-series",
+        choices=SERIES,
+        default="all",
+        help="which runs write their time series to OUT/traces/ (one .npz per run, ~0.2 MB "
+        "for 60 s): all (default), the first seed's only (what the report plots), none",
+    )
+    _add_no_progress(ev)
     _add_ratings_arguments(ev)
     ev.set_defaults(func=_cmd_evaluate)
 
@@ -383,12 +444,15 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     from aerohandling.paper import run_paper
 
     claims = run_paper(args.out, reduced=args.reduced, campaign_results=args.campaign_results,
-                       backend=args.backend)  # fmt: skip
+                       backend=args.backend, progress=not args.no_progress)  # fmt: skip
     width = max(len(c.id) for c in claims)
     for c in claims:
         print(f"  {'pass' if c.passed else 'FAIL'}  {c.id:<{width}}  {c.measured}")
     n = sum(c.passed for c in claims)
-    print(f"{n} of {len(claims)} claims pass; wrote {args.out}/paper.html, claims.json, PNGs")
+    print(
+        f"{n} of {len(claims)} claims pass; wrote {args.out}/paper.html, claims.json, PNGs "
+        f"({_elapsed(args):.1f} s)"
+    )
     return 0
 
 
@@ -418,18 +482,31 @@ def _add_paper_parser(sub: argparse._SubParsersAction) -> None:
         default="pool",
         help="backend of the track-test campaign (default pool)",
     )
+    _add_no_progress(pp)
     pp.set_defaults(func=_cmd_paper)
 
 
+def _user_error(err: Exception) -> bool:
+    """Bad input (a file, a name, a value): one line on stderr instead of a traceback.
+    ConfigError, BundleError and PluginError are ValueErrors; a StoreError (a corrupted or
+    foreign results file) exists only once the store module ran."""
+    store = sys.modules.get("aerohandling.evaluation.store")
+    return isinstance(err, ValueError) or (store is not None and isinstance(err, store.StoreError))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    started = time.perf_counter()
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    args.started = started
     try:
         return int(args.func(args))
-    except (ConfigError, ValueError, StoreError) as err:
+    except Exception as err:
+        if not _user_error(err):
+            raise
         print(f"aerohandling {args.command}: error: {err}", file=sys.stderr)
         return 2
 
