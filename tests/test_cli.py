@@ -131,3 +131,18 @@ def test_progress_bar_is_off_when_stderr_is_not_a_terminal(capsys) -> None:
         bar.update(3)
     assert bar.disable
     assert capsys.readouterr().err == ""
+
+
+def test_version_has_one_source() -> None:
+    # pyproject.toml reads aerohandling.__version__; the installed metadata must agree
+    from importlib.metadata import version
+
+    import aerohandling
+
+    assert version("aerohandling") == aerohandling.__version__
+    out = subprocess.run(
+        [sys.executable, "-c", "from aerohandling.cli import main; main(['--version'])"],
+        capture_output=True,
+        text=True,
+    ).stdout
+    assert out == f"aerohandling {aerohandling.__version__}\n"

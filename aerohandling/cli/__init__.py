@@ -13,21 +13,9 @@ import sys
 import time
 from collections.abc import Sequence
 
+from aerohandling import __version__
 from aerohandling.core.argtypes import int_at_least, key_value, positive
 from aerohandling.core.catalog import shipped_names
-
-
-class _Version(argparse.Action):
-    """``--version``: reads the installed version only when asked (importlib.metadata)."""
-
-    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs) -> None:
-        super().__init__(option_strings, dest, nargs=0, help="show the version and exit")
-
-    def __call__(self, parser, namespace, values, option_string=None) -> None:
-        from aerohandling import __version__
-
-        print(f"aerohandling {__version__}")
-        parser.exit()
 
 
 def _elapsed(args: argparse.Namespace) -> float:
@@ -37,8 +25,6 @@ def _elapsed(args: argparse.Namespace) -> float:
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     import numpy as np
-
-    from aerohandling import __version__
 
     from .demo import format_figures, run_demo
 
@@ -363,7 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="aerohandling",
         description="Driver-in-the-loop handling evaluation with unsteady aerodynamic loads.",
     )
-    parser.add_argument("--version", action=_Version)
+    parser.add_argument("--version", action="version", version=f"aerohandling {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     demo = sub.add_parser(
