@@ -33,6 +33,7 @@ from aerohandling.core.report import (
 from .campaign import CampaignSpec
 from .metrics import get_metric
 from .stats import claim_drivers
+from .traces import load_traces
 
 VERDICT_COLOURS = {"improved": "#2e7d32", "worse": "#c62828", "unchanged": "#616161"}
 RUN_COUNTS = {
@@ -61,15 +62,6 @@ def _unit(u: str) -> str:
 def _colours(spec: CampaignSpec) -> dict[str, str]:
     cycle = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2"]
     return {c: cycle[i % len(cycle)] for i, c in enumerate(spec.configurations)}
-
-
-def _traces(out_dir: Path) -> dict[tuple[str, str, str], dict[str, np.ndarray]]:
-    out = {}
-    for p in sorted((out_dir / "traces").glob("*.npz")):
-        scenario, cfg, drv = p.stem.split("__")
-        with np.load(p) as z:
-            out[(scenario, unquote(cfg), drv)] = {k: z[k] for k in z.files}
-    return out
 
 
 def _aero_psds(out_dir: Path) -> dict[tuple[str, str], list[dict[str, np.ndarray]]]:
@@ -517,7 +509,7 @@ def render_report(
 ) -> str:
     """The report page as a string (``summary`` is the summary.json document)."""
     out_dir = Path(out_dir)
-    traces = _traces(out_dir)
+    traces = load_traces(out_dir, spec.seed_list[0])
     conf = fmt_num(100 * spec.confidence, "g")
     page = Page(f"aerohandling evaluation: {spec.name}", _lead(spec, summary, info))
     page.section(

@@ -34,9 +34,9 @@ from aerohandling.evaluation.metrics import (
 
 from .campaign import CampaignSpec, check_stored_files
 from .store import ResultStore, RunKey, RunResult
+from .traces import TRACE_CHANNELS, keeps_series, save_trace
 
 BACKENDS = ("inline", "pool", "ray")
-TRACE_CHANNELS = ("t", "y", "r", "a_y", "delta_sw", "T_sw", "M_z_aero", "M_x_aero", "F_y_aero")
 AERO_PSD_CHANNELS = ("M_z_aero", "M_x_aero")
 AERO_PSD_SEGMENT_S = 10.0  # s: Welch segments of about 10 s resolve 0.1 Hz (St ~ 0.005)
 
@@ -114,18 +114,6 @@ def _execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> Ru
     return RunOutput(result, trace, aero_psd(rec.signals, rec.fs))
 
 
-def _trace_path(out_dir: Path, key: RunKey) -> Path:
-    # a configuration given as a path holds '/': percent-encode it (plain names are unchanged)
-    cfg = quote(key.configuration, safe="")
-    return out_dir / "traces" / f"{key.scenario}__{cfg}__{key.driver}.npz"
-
-
-def _save_trace(out_dir: Path, key: RunKey, trace: dict[str, np.ndarray]) -> None:
-    atomic_write(
-        _trace_path(out_dir, key), lambda fh: np.savez_compressed(fh, **trace), binary=True
-    )
-
-
 def aero_psd_path(out_dir: Path, key: RunKey) -> Path:
     """``traces/aero_psd/<scenario>__<configuration>__<driver>__<seed>.npz``."""
     cfg = quote(key.configuration, safe="")
@@ -141,8 +129,10 @@ def run_campaign(
     workers: int | None = None,
     ray_address: str | None = None,
     progress: Callable[[int, int], Any] | None = None,
+    series: str = "all",
 ) -> dict[str, int]:
-    """Run every run of ``spec`` that the store does not hold yet; returns counts."""
+    """Run every run of ``spec`` that the store does not hold yet; returns counts. ``series``:
+    which runs write their time series (``aerohandling.evaluation.traces``)."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: allowed {list(BACKENDS)}")
     keys = spec.runs(code_version)
@@ -150,7 +140,7 @@ def run_campaign(
     check_stored_files(spec, store, code_version)  # a changed configuration file: refuse
     todo = [k for k in keys if k.as_tuple() not in done]
     first_seed = spec.seed_list[0]
-    jobs = [(k, k.seed == first_seed) for k in todo]  # keep traces of the first seed only
+    jobs = [(k, keeps_series(series, k, first_seed)) for k in todo]
     data = spec.model_dump()
     counts = {"total": len(keys), "skipped": len(keys) - len(todo), "ran": 0, "terminated": 0}
     bar = progress(len(todo), counts["skipped"]) if progress else None
@@ -158,7 +148,7 @@ def run_campaign(
     def finish(out: RunOutput) -> None:
         store.write_run(out.result)
         if out.trace is not None:
-            _save_trace(out_dir, out.result.key, out.trace)
+            save_trace(out_dir, out.result.key, out.trace)
         if out.aero_psd is not None:
             k, psd = out.result.key, out.aero_psd
             atomic_write(aero_psd_path(out_dir, k), lambda fh: np.savez(fh, **psd), binary=True)
