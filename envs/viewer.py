@@ -15,6 +15,12 @@ the loop. :class:`DriverView` paints, on a pygame ``Surface``:
   joystick a ghost mark at the target), and the steering-wheel torque the model computes as a
   bar (pygame has no force feedback), positive (left, anticlockwise) to the left.
 
+Layout: every size and margin is given for the 1024x640 window and scaled by
+:func:`ui_scale` (the smaller of width / 1024 and height / 640), so a larger window shows the
+same picture, larger; :data:`MIN_SIZE` is the smallest window the layout fits.
+:meth:`DriverView.hud_layout` places the HUD (the drawing uses it; the tests check that no
+two widgets overlap and all lie inside the window).
+
 Every string drawn goes through :class:`TextPainter`, which keeps a log of them, so tests can
 check that a blind session never shows a configuration name.
 """
@@ -47,6 +53,22 @@ TEXT = (250, 250, 250)
 DIM = (190, 190, 190)
 WARN = (230, 60, 50)
 PANEL = (20, 24, 30)
+
+MIN_SIZE = (800, 500)  # px: the smallest window the HUD and the rating form fit
+REF_SIZE = (1024, 640)  # px: the window the sizes are given for
+
+
+def ui_scale(size: tuple[int, int]) -> float:
+    """Scale of text and HUD widgets for a window of ``size``: 1 at 1024x640."""
+    return min(size[0] / REF_SIZE[0], size[1] / REF_SIZE[1])
+
+
+def check_size(size: tuple[int, int]) -> tuple[int, int]:
+    """``size`` as ints; ValueError below :data:`MIN_SIZE`."""
+    w, h = int(size[0]), int(size[1])
+    if w < MIN_SIZE[0] or h < MIN_SIZE[1]:
+        raise ValueError(f"the window must be at least {MIN_SIZE[0]}x{MIN_SIZE[1]} px, got {w}x{h}")
+    return w, h
 
 
 class TextPainter:
@@ -92,10 +114,69 @@ class TextPainter:
         bold: bool = False,
     ):
         """Draw ``text`` with its ``anchor`` (a pygame.Rect attribute) at ``pos``; its rect."""
-        img = self.render(text, size, color, bold)
-        rect = img.get_rect(**{anchor: (int(round(pos[0])), int(round(pos[1])))})
-        surf.blit(img, rect)
-        return rect
+        return self.draw(surf, self.place(text, pos, size, color, anchor, bold))
+
+    def place(
+        self,
+        text: str,
+        pos: tuple[float, float],
+        size: int = 22,
+        color=TEXT,
+        anchor: str = "topleft",
+        bold: bool = False,
+    ) -> Label:
+        """Where :meth:`text` would draw ``text``, without drawing it."""
+        w, h = self.font(size, bold).size(text)
+        rect = pygame.Rect(0, 0, w, h)
+        setattr(rect, anchor, (int(round(pos[0])), int(round(pos[1]))))
+        return Label(text, size, color, bold, rect)
+
+    def draw(self, surf, label: Label):
+        """Draw a placed :class:`Label`; its rect."""
+        img = self.render(label.text, label.size, label.color, label.bold)
+        surf.blit(img, label.rect)
+        return label.rect
+
+    def fit(self, text: str, size: int, width: int, bold: bool = False) -> str:
+        """``text``, shortened with "..." if it is wider than ``width`` px."""
+        font = self.font(size, bold)
+        if font.size(text)[0] <= width:
+            return text
+        while text and font.size(text + "...")[0] > width:
+            text = text[:-1]
+        return text.rstrip() + "..."
+
+    def wrap(
+        self, text: str, size: int, width: int, bold: bool = False, sep: str = " "
+    ) -> list[str]:
+        """``text`` broken at ``sep`` into lines no wider than ``width`` px (a piece wider than
+        that alone is shortened with :meth:`fit`)."""
+        font = self.font(size, bold)
+        lines: list[str] = []
+        for part in text.split(sep):
+            joined = f"{lines[-1]}{sep}{part}" if lines else part
+            if lines and font.size(joined)[0] <= width:
+                lines[-1] = joined
+            else:
+                lines.append(self.fit(part, size, width, bold))
+        return lines
+
+    def line_height(self, size: int, bold: bool = False) -> int:
+        """Height of a line of text (the rendered height, which can exceed the font's
+        line spacing)."""
+        font = self.font(size, bold)
+        return max(font.get_linesize(), font.get_height(), font.size("Ag|()[]y,")[1])
+
+
+@dataclass(frozen=True)
+class Label:
+    """A string placed on the screen: what :meth:`TextPainter.draw` blits, and where."""
+
+    text: str
+    size: int
+    color: tuple[int, int, int]
+    bold: bool
+    rect: pygame.Rect
 
 
 @dataclass
@@ -112,7 +193,26 @@ class Hud:
     wheel_angle: float = 0.0  # rad (left +)
     target_angle: float | None = None  # rad, the joystick's target
     lane_departure: bool = False
-    message: str = ""
+    message: str = ""  # shown centred on a panel; "\n" breaks lines, long lines wrap
+
+
+@dataclass
+class HudLayout:
+    """Where the HUD goes in one frame (:meth:`DriverView.hud_layout`).
+
+    ``widgets``: name -> the rectangle the widget covers (no two overlap, all inside the
+    window; "lane" is reserved even while the warning is off); ``labels``: the strings drawn;
+    the shapes: the top view's panel and caption strip, the wheel (centre x, y, radius), the
+    torque bar, the message panel (None without a message).
+    """
+
+    widgets: dict[str, pygame.Rect]
+    labels: list[Label]
+    top_view: pygame.Rect | None
+    caption: pygame.Rect | None
+    wheel: tuple[float, float, float]
+    bar: pygame.Rect
+    message: pygame.Rect | None
 
 
 class DriverView:
@@ -131,7 +231,8 @@ class DriverView:
             raise ValueError(f"fov_deg must be in [10, 150], got {fov_deg}")
         if not eye_height > 0:
             raise ValueError(f"eye_height must be > 0, got {eye_height}")
-        self.w, self.h = int(size[0]), int(size[1])
+        self.w, self.h = check_size(size)
+        self.u = ui_scale((self.w, self.h))
         self.f = 0.5 * self.w / math.tan(math.radians(fov_deg) / 2)
         self.eye_height = float(eye_height)
         self.eye_lateral = float(eye_lateral)
@@ -153,11 +254,12 @@ class DriverView:
     def draw(self, surf, core: LaneKeepCore, hud: Hud) -> None:
         x = core.plant.x[0]
         s = float(core.s[0])
+        lay = self.hud_layout(hud)
         self._scene(surf, core, s, float(x[pl.Y]), float(x[pl.PSI]))
         self._bonnet(surf)
-        if self.top_view:
-            self._top(surf, core, s, float(x[pl.Y]), float(x[pl.PSI]))
-        self._hud(surf, hud)
+        if lay.top_view is not None:
+            self._top(surf, core, s, float(x[pl.Y]), float(x[pl.PSI]), lay)
+        self._hud(surf, hud, lay)
 
     def _scene(self, surf, core: LaneKeepCore, s: float, y: float, psi: float) -> None:
         w, h, hz = self.w, self.h, self.horizon
@@ -217,14 +319,15 @@ class DriverView:
                (w, h)]  # fmt: skip
         pygame.draw.polygon(surf, BONNET, pts)
 
-    def _top(self, surf, core: LaneKeepCore, s: float, y: float, psi: float) -> None:
-        x0, y0, ww, hh = self.w - 190, 64, 180, 250
-        kx, ky = 18.0, 3.5  # px/m lateral, longitudinal
-        panel = pygame.Rect(x0, y0, ww, hh)
+    def _top(self, surf, core: LaneKeepCore, s: float, y: float, psi: float,
+             lay: HudLayout) -> None:  # fmt: skip
+        panel = lay.top_view
+        x0, y0, ww, hh = panel
+        kx, ky = 18.0 * self.u, 3.5 * self.u  # px/m lateral, longitudinal
         surf.fill(GRASS, panel)
         lw = core.cfg.lane_width
-        car_y = y0 + hh - 40  # screen row of the car's CG
-        ahead = np.linspace(-40.0 / ky, (hh - 40) / ky, 10)
+        car_y = y0 + hh - 40 * self.u  # screen row of the car's CG
+        ahead = np.linspace(-40.0 / 3.5, (hh / self.u - 40) / 3.5, 10)
         c = core.lane.preview_offset(
             np.array([s]), np.zeros(1), np.zeros(1), np.maximum(ahead, 1e-3)
         )[0]
@@ -248,27 +351,28 @@ class DriverView:
         pygame.draw.polygon(surf, (60, 130, 220), body)
         surf.set_clip(prev)
         pygame.draw.rect(surf, PANEL, panel, 2)
-        self.painter.text(surf, "top view", (x0 + 4, y0 + hh + 2), 16, DIM)
+        surf.fill(PANEL, lay.caption)  # a dark strip: the caption reads on sky and on grass
 
-    def _wheel(self, surf, center: tuple[float, float], r: float, angle: float,
+    def _wheel(self, surf, wheel: tuple[float, float, float], angle: float,
                target: float | None) -> None:  # fmt: skip
-        cx, cy = center
+        cx, cy, r = wheel
+        u = self.u
+        spoke = max(3, round(4 * u))
         pygame.draw.circle(surf, (20, 20, 20), (cx, cy), r, max(3, int(r * 0.16)))
         for a in (angle + math.pi / 2, angle - math.pi / 2, angle + math.pi):
             pygame.draw.line(surf, (20, 20, 20), (cx, cy),
-                             (cx - r * math.sin(a), cy - r * math.cos(a)), 4)  # fmt: skip
+                             (cx - r * math.sin(a), cy - r * math.cos(a)), spoke)  # fmt: skip
         pygame.draw.circle(surf, (230, 180, 40),
-                           (cx - r * math.sin(angle), cy - r * math.cos(angle)), 5)  # fmt: skip
+                           (cx - r * math.sin(angle), cy - r * math.cos(angle)), 5 * u)  # fmt: skip
         if target is not None:
             pygame.draw.circle(surf, (120, 220, 255),
                                (cx - 1.25 * r * math.sin(target), cy - 1.25 * r * math.cos(target)),
-                               4, 1)  # fmt: skip
+                               4 * u, max(1, round(u)))  # fmt: skip
 
-    def _torque_bar(self, surf, torque: float, full: float) -> None:
-        w, h = self.w, self.h
-        half = 0.18 * w
-        cx, top, bh = w / 2, h - 34, 16
-        pygame.draw.rect(surf, PANEL, (cx - half - 2, top - 2, 2 * half + 4, bh + 4))
+    def _torque_bar(self, surf, bar: pygame.Rect, torque: float, full: float) -> None:
+        cx, half, top, bh = bar.centerx, bar.width / 2, bar.top, bar.height
+        tick = max(3, round(4 * self.u))
+        pygame.draw.rect(surf, PANEL, bar.inflate(4, 4))
         v = max(-1.0, min(1.0, torque / full))
         length = abs(v) * half
         x = cx - length if v > 0 else cx
@@ -276,28 +380,99 @@ class DriverView:
         pygame.draw.rect(surf, color, (x, top, length, bh))
         for frac in (-1.0, -0.5, 0.0, 0.5, 1.0):
             tx = cx - frac * half
-            pygame.draw.line(surf, DIM, (tx, top - 4), (tx, top + bh + 3), 1)
-        self.painter.text(
-            surf, f"steering torque {torque:+5.1f} N m", (cx, top - 6), 20, TEXT, "midbottom"
-        )
+            pygame.draw.line(surf, DIM, (tx, top - tick), (tx, top + bh + tick - 1), 1)
 
-    def _hud(self, surf, hud: Hud) -> None:
-        p = self.painter
-        w, h = self.w, self.h
-        if hud.label:
-            p.text(surf, hud.label, (14, 10), 34, TEXT, bold=True)
-        line = "  ".join(t for t in (hud.progress, f"{hud.time:5.1f} / {hud.duration:.0f} s") if t)
-        p.text(surf, line, (14, 44), 22, TEXT)
-        p.text(surf, f"{hud.speed_kmh:.0f} km/h", (w - 14, 10), 40, TEXT, "topright", True)
-        self._wheel(surf, (0.09 * w, h - 0.11 * h), 0.065 * h, hud.wheel_angle, hud.target_angle)
-        p.text(surf, f"{math.degrees(hud.wheel_angle):+6.1f} deg",
-               (0.09 * w, h - 0.02 * h), 18, TEXT, "midbottom")  # fmt: skip
-        self._torque_bar(surf, hud.torque, hud.torque_full_scale)
+    def fs(self, size: float) -> int:
+        """A font size given for 1024x640, at this window's scale."""
+        return max(10, round(size * self.u))
+
+    def hud_layout(self, hud: Hud) -> HudLayout:
+        """Place the HUD of ``hud`` (sizes for 1024x640, scaled by :attr:`u`): label and
+        progress top left, the LANE warning top centre, speed and top view top right, the
+        message centred in the sky, the wheel bottom left, the torque bar bottom centre."""
+        p, u, w, h = self.painter, self.u, self.w, self.h
+        e = round(14 * u)  # margin to the window's edge
+        gap = round(8 * u)
+        wid: dict[str, pygame.Rect] = {}
+        labels: list[Label] = []
+
+        def put(name: str, label: Label) -> pygame.Rect:
+            wid[name] = label.rect
+            labels.append(label)
+            return label.rect
+
+        # top centre, reserved even when off so the label never runs into it
+        lane = p.place("LANE", (w / 2, round(14 * u)), self.fs(36), WARN, "midtop", True)
+        wid["lane"] = lane.rect
         if hud.lane_departure:
-            pygame.draw.rect(surf, WARN, (0, 0, w, h), 6)
-            p.text(surf, "LANE", (w / 2, 14), 36, WARN, "midtop", True)
+            labels.append(lane)
+        speed = put("speed", p.place(f"{hud.speed_kmh:.0f} km/h", (w - e, round(10 * u)),
+                                     self.fs(40), TEXT, "topright", True))  # fmt: skip
+        room = lane.rect.left - gap - e  # the label column, up to the LANE warning
+        if hud.label:
+            size = self.fs(34)
+            put("label", p.place(p.fit(hud.label, size, room, True), (e, round(10 * u)), size,
+                                 TEXT, "topleft", True))  # fmt: skip
+        line = "  ".join(t for t in (hud.progress, f"{hud.time:5.1f} / {hud.duration:.0f} s") if t)
+        size = self.fs(22)
+        put("progress", p.place(p.fit(line, size, room), (e, round(44 * u)), size))
+        # top right: the top view under the speed, its caption on a strip below it
+        top_view = caption = None
+        right = w - e  # the message stays left of the top view
+        if self.top_view:
+            ww, hh = round(180 * u), round(250 * u)
+            top_view = pygame.Rect(w - e - ww, max(speed.bottom, lane.rect.bottom) + gap, ww, hh)
+            size = self.fs(16)
+            cap = p.place("top view", (top_view.left + round(5 * u), top_view.bottom + 1), size,
+                          DIM)  # fmt: skip
+            caption = pygame.Rect(top_view.left, top_view.bottom, ww, cap.rect.height + 2)
+            labels.append(cap)
+            wid["top_view"] = top_view.union(caption)
+            right = top_view.left - gap
+        # bottom left: the wheel (the joystick's ghost mark rides at 1.25 r) and its angle
+        r = 42 * u
+        reach = 1.25 * r + 5 * u  # the ghost mark's outer edge
+        cx = e + reach
+        angle = p.place(f"{math.degrees(hud.wheel_angle):+6.1f} deg", (cx, h - round(6 * u)),
+                        self.fs(18), TEXT, "midbottom")  # fmt: skip
+        labels.append(angle)
+        cy = angle.rect.top - round(2 * u) - reach
+        ring = pygame.Rect(round(cx - reach), round(cy - reach), round(2 * reach) + 1,
+                           round(2 * reach) + 1)  # fmt: skip
+        wid["wheel"] = ring.union(angle.rect)
+        # bottom centre: the torque bar, its read-out above it
+        half, bh, tick = round(184 * u), max(8, round(16 * u)), max(3, round(4 * u))
+        bar = pygame.Rect(0, 0, 2 * half, bh)
+        bar.midbottom = (w // 2, h - round(18 * u))
+        read = p.place(f"steering torque {hud.torque:+5.1f} N m", (w / 2, bar.top - tick - 2),
+                       self.fs(20), TEXT, "midbottom")  # fmt: skip
+        labels.append(read)
+        wid["torque"] = bar.inflate(4, 2 * tick + 4).union(read.rect)
+        # the message: centred on the window, between the left column and the top view
+        panel = None
         if hud.message:
-            p.text(surf, hud.message, (w / 2, 0.3 * h), 30, TEXT, "center", True)
+            size, pad = self.fs(30), round(12 * u)
+            half_w = min(w / 2 - e, right - w / 2)
+            lines = [q for part in hud.message.split("\n")
+                     for q in p.wrap(part, size, int(2 * half_w - 2 * pad), True)]  # fmt: skip
+            lh = p.line_height(size, True)
+            top = round(0.3 * h - len(lines) * lh / 2)
+            placed = [p.place(q, (w / 2, top + i * lh), size, TEXT, "midtop", True)
+                      for i, q in enumerate(lines)]  # fmt: skip
+            panel = placed[0].rect.unionall([q.rect for q in placed]).inflate(2 * pad, 2 * pad)
+            labels.extend(placed)
+            wid["message"] = panel
+        return HudLayout(wid, labels, top_view, caption, (cx, cy, r), bar, panel)
+
+    def _hud(self, surf, hud: Hud, lay: HudLayout) -> None:
+        if hud.lane_departure:
+            pygame.draw.rect(surf, WARN, (0, 0, self.w, self.h), max(4, round(6 * self.u)))
+        self._wheel(surf, lay.wheel, hud.wheel_angle, hud.target_angle)
+        self._torque_bar(surf, lay.bar, hud.torque, hud.torque_full_scale)
+        if lay.message is not None:
+            draw_panel(surf, lay.message, 190)
+        for label in lay.labels:
+            self.painter.draw(surf, label)
 
 
 def draw_panel(surf, rect, alpha: int = 210) -> None:

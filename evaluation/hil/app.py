@@ -45,6 +45,7 @@ from .loop import Aborted, Episode, drive_episode
 from .session import SessionSpec, Trial, is_balanced, make_schedule
 
 CAPTION = "aerohandling drive"
+READY_MESSAGE = "Press Space, a wheel button or click to start\nEsc ends the session"
 DEFAULT_OUT = Path("results") / "default"
 Injector = Callable[[str, dict[str, Any]], list[Any]]
 
@@ -70,6 +71,11 @@ class DriveOptions:
     fov_deg: float = 55.0
     menu_hz: float = 30.0
     spin_s: float = 5e-4  # busy-wait before each release (0 with a simulated clock)
+
+    def __post_init__(self) -> None:
+        from aerohandling.envs.viewer import check_size
+
+        check_size(self.size)
 
 
 @dataclass
@@ -199,7 +205,7 @@ class DriveApp:
         from .controls import is_abort, is_start
 
         pg = self.pg
-        hud.message = "Press Space, a wheel button or click to start   (Esc ends the session)"
+        hud.message = READY_MESSAGE
         while True:
             self.view.draw(self.screen, env.core, hud)
             pg.display.flip()
@@ -220,10 +226,10 @@ class DriveApp:
         from .controls import is_abort
         from .ratings import RatingForm
 
-        form = RatingForm(attributes, self.size)
+        form = RatingForm(attributes, self.size, title, self.painter)
         context = {**context, "form": form}
         while True:
-            form.draw(self.screen, self.painter, title)
+            form.draw(self.screen)
             self.pg.display.flip()
             for ev, _ in self.collect("rating", context):
                 if is_abort(ev):
@@ -234,14 +240,26 @@ class DriveApp:
 
     def message(self, lines: list[str], context: dict[str, Any], timeout: float = 3.0) -> None:
         """A closing message until a key, a click or ``timeout`` seconds."""
+        from aerohandling.envs.viewer import ui_scale
+
         from .controls import is_abort, is_start
 
+        p, (w, h) = self.painter, self.size
+        u = ui_scale(self.size)
+        placed, y = [], 0
+        for i, line in enumerate(lines):
+            size = round((32 if i == 0 else 24) * u)
+            for part in p.wrap(line, size, int(w - 80 * u)):
+                placed.append(p.place(part, (w / 2, y), size, anchor="midtop"))
+                y = placed[-1].rect.bottom + round(8 * u)
+        shift = round(h / 2 - y / 2)
+        for label in placed:
+            label.rect.move_ip(0, shift)
         t_end = self.clock() + timeout
         while self.clock() < t_end:
             self.screen.fill((32, 36, 44))
-            for i, line in enumerate(lines):
-                pos = (self.size[0] / 2, self.size[1] / 2 - 30 + 40 * i)
-                self.painter.text(self.screen, line, pos, 32 if i == 0 else 24, anchor="center")
+            for label in placed:
+                p.draw(self.screen, label)
             self.pg.display.flip()
             if any(is_start(e) or is_abort(e) for e, _ in self.collect("message", context)):
                 return

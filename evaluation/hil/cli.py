@@ -20,9 +20,7 @@ def _size(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(
             f"expected WIDTHxHEIGHT such as 1024x640, got {text!r}"
         ) from None
-    if w < 800 or h < 500:
-        raise argparse.ArgumentTypeError(f"the window must be at least 800x500, got {text}")
-    return w, h
+    return w, h  # the smallest window: aerohandling.envs.viewer.MIN_SIZE (DriveOptions checks)
 
 
 def add_drive_parser(sub: argparse._SubParsersAction) -> None:

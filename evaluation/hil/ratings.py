@@ -7,17 +7,32 @@ attribute here.
 
 Input: Up / Down (or Tab) select an attribute; 1-9 set the rating, 0 sets 10; Left / Right
 step it by one; Backspace clears it; Enter submits once every attribute is rated. With the
-mouse: click a box to set a rating, click *Submit*. Escape or closing the window aborts the
-session (the run just driven stays in the store, unrated).
+mouse: click a box to set a rating, click *Submit*. Escape or closing the window ends the
+session: the run just driven is already in the store and stays there without ratings.
+
+Layout (:meth:`RatingForm.layout`): sizes are given for a 1024x640 window and scaled with
+``aerohandling.envs.viewer.ui_scale``; every string is measured, so the title, the scale
+header, the rows (name, prompt, ten boxes), the help lines and *Submit* never overlap and
+stay inside the window at any size from ``MIN_SIZE`` (800x500) up.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
 from typing import Any
 
 import pygame
 
-from aerohandling.envs.viewer import DIM, PANEL, TEXT, TextPainter, draw_panel
+from aerohandling.envs.viewer import (
+    DIM,
+    PANEL,
+    TEXT,
+    Label,
+    TextPainter,
+    check_size,
+    draw_panel,
+    ui_scale,
+)
 
 SCALE = tuple(range(1, 11))
 ANCHORS = {
@@ -61,28 +76,171 @@ CHOSEN = (240, 170, 40)
 BOX = (70, 74, 82)
 
 
+HELP = (
+    "Up/Down or Tab: attribute",
+    "1-9, 0 = 10: rate",
+    "Left/Right: adjust",
+    "Backspace: clear",
+    "or click a box",
+)
+HELP_END = (
+    "Enter or Submit: store the ratings",
+    "Esc: end the session (this run stays stored, without ratings)",
+)
+
+
+@dataclass
+class FormLayout:
+    """Where the form goes (:meth:`RatingForm.layout`).
+
+    ``widgets``: name -> rectangle, none overlapping, all inside the window (``box:ROW:V``
+    the rating boxes, ``name:ROW`` / ``hint:ROW`` a row's texts, ``submit``, ``help:I``, the
+    title and the scale header); ``labels``: every string drawn (those in a box or on Submit
+    are drawn each frame with the state's colours); ``rows``: each row's frame, drawn around
+    the selected one (it holds its row's widgets and no other's); ``panel``: the backdrop.
+    """
+
+    widgets: dict[str, pygame.Rect]
+    labels: dict[str, Label]
+    rows: list[pygame.Rect]
+    panel: pygame.Rect
+
+
 class RatingForm:
     """State and drawing of the form; ``handle`` returns True when the driver submits."""
 
-    def __init__(self, attributes: list[str], size: tuple[int, int]) -> None:
+    def __init__(
+        self,
+        attributes: list[str],
+        size: tuple[int, int],
+        title: str = "Rate the run",
+        painter: TextPainter | None = None,
+    ) -> None:
+        if not attributes:
+            raise ValueError("the rating form needs at least one attribute")
         self.attributes = list(attributes)
         self.values: dict[str, int | None] = {a: None for a in self.attributes}
         self.selected = 0
-        self.w, self.h = size
-        self.top = 165
-        self.row_h = min(100, (self.h - self.top - 90) // max(len(self.attributes), 1))
-        self.box = min(52, (self.w - 360) // 11)
-        self.left = self.w - 40 - 10 * (self.box + 6)
+        self.w, self.h = check_size(size)
+        self.title = title
+        self.painter = painter or TextPainter()
+        self.lay = self.layout()
 
     # -- layout -------------------------------------------------------------------------------
+    def layout(self) -> FormLayout:
+        """Measure every string and place it (the module docstring); ValueError if the rows
+        cannot fit (more attributes than the window has room for)."""
+        p, w, h = self.painter, self.w, self.h
+        u = ui_scale((w, h))
+
+        def fs(size: float) -> int:
+            return max(10, round(size * u))
+
+        def px(v: float) -> int:
+            return round(v * u)
+
+        wid: dict[str, pygame.Rect] = {}
+        labels: dict[str, Label] = {}
+
+        def put(name: str, label: Label) -> Label:
+            wid[name] = label.rect
+            labels[name] = label
+            return label
+
+        m, pad = px(20), px(24)  # panel margin, inner padding
+        panel = pygame.Rect(m, m, w - 2 * m, h - 2 * m)
+        x0, x1 = panel.left + pad, panel.right - pad  # content columns
+        # the title and the scale line
+        size = fs(34)
+        title = p.fit(self.title, size, x1 - x0, True)
+        y = put("title", p.place(title, (w / 2, panel.top + px(8)), size, TEXT, "midtop", True))
+        y = y.rect.bottom + px(6)
+        size = fs(20)
+        sub = "SAE J1441 scale: 10 ideal, 5 borderline, 1 not acceptable (higher is better)"
+        y = put("subtitle", p.place(p.fit(sub, size, x1 - x0), (w / 2, y), size, DIM, "midtop"))
+        y = y.rect.bottom + px(16)
+        # the box grid, right-aligned, at most 58 % of the content width
+        gap = max(4, px(6))
+        box = min(px(52), int(0.58 * (x1 - x0) / 10) - gap)
+        box_h = min(px(40), box)
+        self.left = x1 - 10 * box - 9 * gap
+        self.pitch = box + gap
+        self.box, self.box_h = box, box_h
+        # the scale header: bands, numbers, anchors
+        band_size, num_size, anchor_size = fs(16), fs(22), fs(15)
+        for lo, hi, band in BANDS:
+            cx = (self._col(lo).left + self._col(hi).right) / 2
+            put(f"band:{band}", p.place(band, (cx, y), band_size, DIM, "midtop"))
+        y += p.line_height(band_size) + px(3)
+        num_h = p.line_height(num_size, True)
+        for v in SCALE:
+            cx = self._col(v).centerx
+            put(f"number:{v}", p.place(str(v), (cx, y), num_size, TEXT, "midtop", True))
+            if v in (1, 3, 5, 6, 8, 10):
+                words = ANCHORS[v] if v != 1 else "not accept."
+                put(f"anchor:{v}", p.place(words, (cx, y + num_h + px(2)), anchor_size, DIM,
+                                           "midtop"))  # fmt: skip
+        header_bottom = y + num_h + px(2) + p.line_height(anchor_size)
+        # the footer: help lines left, Submit right (aligned with the boxes)
+        sub_w, sub_h = max(px(200), box * 3), px(44)
+        submit = pygame.Rect(x1 - sub_w, panel.bottom - px(12) - sub_h, sub_w, sub_h)
+        wid["submit"] = submit
+        size = fs(24)
+        labels["submit"] = p.place("Submit (Enter)", submit.center, size, TEXT, "center")
+        size = fs(16)
+        room = submit.left - px(16) - x0
+        help_lines = p.wrap("   ".join(HELP), size, room, sep="   ")
+        help_lines += p.wrap("   ".join(HELP_END), size, room, sep="   ")
+        bottom = submit.bottom  # stacked upwards from Submit's bottom edge
+        for i in reversed(range(len(help_lines))):
+            bottom = put(f"help:{i}", p.place(help_lines[i], (x0, bottom), size, DIM,
+                                              "bottomleft")).rect.top  # fmt: skip
+        footer_top = min(submit.top, bottom)
+        # the rows, evenly in what is left (at most 110 px each at 1024x640)
+        name_size, hint_size = fs(26), fs(17)
+        name_h, hint_h = p.line_height(name_size, True), p.line_height(hint_size)
+        inner = px(6)  # frame to content
+        need = 2 * inner + max(box_h, name_h) + px(4) + hint_h
+        n = len(self.attributes)
+        space = footer_top - px(8) - (header_bottom + px(8))
+        if space < n * need:
+            raise ValueError(
+                f"a {w}x{h} window has room for {max(space // need, 0)} rated attributes, "
+                f"not {n}; use a larger --size"
+            )
+        rh = min(space // n, px(110))
+        y0 = header_bottom + px(8) + (space - n * rh) // 2
+        self.row_top, self.row_h = y0, rh
+        rows = []
+        name_room = self.left - px(16) - x0
+        for row, attr in enumerate(self.attributes):
+            name, hint = PROMPTS.get(attr, (attr, ""))
+            frame = pygame.Rect(panel.left + px(8), y0 + row * rh + 2, panel.width - px(16), rh - 4)
+            rows.append(frame)
+            top = frame.top + (frame.height - need) // 2 + inner  # content centred in the row
+            line_h = max(box_h, name_h)
+            cy = top + line_h / 2
+            put(f"name:{row}", p.place(p.fit(name, name_size, name_room, True), (x0, cy),
+                                       name_size, TEXT, "midleft", True))  # fmt: skip
+            if hint:
+                put(f"hint:{row}", p.place(p.fit(hint, hint_size, x1 - x0),
+                                           (x0, top + line_h + px(4)), hint_size, DIM))  # fmt: skip
+            for v in SCALE:
+                r = pygame.Rect(self._col(v).left, round(cy - box_h / 2), box, box_h)
+                wid[f"box:{row}:{v}"] = r
+                labels[f"box:{row}:{v}"] = p.place(str(v), r.center, num_size, TEXT, "center")
+        return FormLayout(wid, labels, rows, panel)
+
+    def _col(self, value: int) -> pygame.Rect:
+        """The horizontal extent of the boxes of ``value`` (y and height are meaningless)."""
+        return pygame.Rect(self.left + (value - 1) * self.pitch, 0, self.box, 1)
+
     def box_rect(self, row: int, value: int) -> pygame.Rect:
         """Screen rectangle of the box for ``value`` in attribute ``row`` (for clicks)."""
-        y = self.top + row * self.row_h + int(0.26 * self.row_h)
-        height = min(self.box - 10, int(0.42 * self.row_h))
-        return pygame.Rect(self.left + (value - 1) * (self.box + 6), y, self.box, height)
+        return self.lay.widgets[f"box:{row}:{value}"]
 
     def submit_rect(self) -> pygame.Rect:
-        return pygame.Rect(self.w // 2 - 90, self.h - 70, 180, 44)
+        return self.lay.widgets["submit"]
 
     @property
     def complete(self) -> bool:
@@ -127,49 +285,20 @@ class RatingForm:
         return False
 
     # -- drawing ------------------------------------------------------------------------------
-    def draw(self, surf, painter: TextPainter, title: str) -> None:
+    def draw(self, surf) -> None:
+        lay, p = self.lay, self.painter
         surf.fill((32, 36, 44))
-        draw_panel(surf, (20, 20, self.w - 40, self.h - 40), 160)
-        painter.text(surf, title, (self.w / 2, 30), 34, TEXT, "midtop", True)
-        painter.text(
-            surf,
-            "SAE J1441 scale: 10 ideal, 5 borderline, 1 not acceptable (higher is better)",
-            (self.w / 2, 64),
-            20,
-            DIM,
-            "midtop",
-        )
-        for v in SCALE:
-            r = self.box_rect(0, v)
-            painter.text(surf, str(v), (r.centerx, self.top - 34), 22, TEXT, "midbottom", True)
-            if v in (1, 3, 5, 6, 8, 10):
-                words = ANCHORS[v] if v != 1 else "not accept."
-                painter.text(surf, words, (r.centerx, self.top - 12), 15, DIM, "midbottom")
-        for lo, hi, band in BANDS:
-            a, b = self.box_rect(0, lo), self.box_rect(0, hi)
-            painter.text(surf, band, ((a.left + b.right) / 2, self.top - 58), 16, DIM, "midbottom")
-        for row, attr in enumerate(self.attributes):
-            name, hint = PROMPTS.get(attr, (attr, ""))
-            y = self.top + row * self.row_h
-            rh = self.row_h
-            if row == self.selected:
-                pygame.draw.rect(surf, SELECTED, (30, y + int(0.14 * rh), self.w - 60, rh - 8), 2)
-            painter.text(surf, name, (44, y + int(0.36 * rh)), 26, TEXT, bold=True)
-            painter.text(surf, hint, (44, y + int(0.74 * rh)), 17, DIM)
-            for v in SCALE:
-                r = self.box_rect(row, v)
-                chosen = self.values[attr] == v
-                pygame.draw.rect(surf, CHOSEN if chosen else BOX, r)
-                painter.text(surf, str(v), r.center, 22, PANEL if chosen else TEXT, "center")
-        s = self.submit_rect()
-        pygame.draw.rect(surf, CHOSEN if self.complete else BOX, s)
-        painter.text(surf, "Submit (Enter)", s.center, 24, PANEL if self.complete else DIM,
-                     "center")  # fmt: skip
-        painter.text(
-            surf,
-            "Up/Down select, 1-9 and 0 (=10) rate, Left/Right adjust, mouse click works too",
-            (self.w / 2, self.h - 18),
-            16,
-            DIM,
-            "midbottom",
-        )
+        draw_panel(surf, lay.panel, 160)
+        frame = lay.rows[self.selected]
+        pygame.draw.rect(surf, SELECTED, frame, 2)
+        for name, label in lay.labels.items():
+            if name.startswith("box:"):
+                _, row, v = name.split(":")
+                chosen = self.values[self.attributes[int(row)]] == int(v)
+                pygame.draw.rect(surf, CHOSEN if chosen else BOX, lay.widgets[name])
+                p.draw(surf, replace(label, color=PANEL if chosen else TEXT))
+            elif name == "submit":
+                pygame.draw.rect(surf, CHOSEN if self.complete else BOX, lay.widgets[name])
+                p.draw(surf, replace(label, color=PANEL if self.complete else DIM))
+            else:
+                p.draw(surf, label)
