@@ -494,6 +494,47 @@ def test_interrupted_session_keeps_every_completed_run_and_resumes(tmp_path):
     assert summary["unrated_human_runs"] == 1 and summary["sessions"][0]["rated_runs"] == 3
 
 
+class EscapeScript(Script):
+    """Escape (the key, not the window closing) on trial ``rating``'s form or ``drive`` =
+    (trial, step) while driving."""
+
+    def __init__(self, rating=None, drive=None):
+        super().__init__(abort_at=drive)
+        self.escape_rating = rating
+
+    def __call__(self, screen, ctx):
+        if screen == "rating" and ctx["trial"] == self.escape_rating:
+            return [key(pygame.K_ESCAPE)]
+        return super().__call__(screen, ctx)
+
+
+def test_escape_on_the_rating_form_keeps_the_run_and_says_so(tmp_path, capsys):
+    spec = _spec()
+    res, _ = _run(spec, tmp_path, EscapeScript(rating=1))
+    assert res.interrupted and res.interrupted_on == "rating" and res.interrupted_trial == 1
+    assert sorted(res.run_ids) == [0, 1] and res.rated == [0] and res.unrated == [1]
+    msg = res.interruption()
+    t = res.trials[1]
+    assert f"rating form of run 2 of 4 (Car {t.label})" in msg
+    assert "the run is stored, its ratings are not" in msg and "discarded" not in msg
+    assert "the 2 runs left" in msg
+    # the store says the same: the run is there, without a rating row
+    with ResultStore(tmp_path / "results.sqlite") as store:
+        runs = {r["run_id"]: r for r in store.runs("t_ab")}
+        rated = {r["run_id"] for r in store.rating_rows()}
+    assert res.run_ids[1] in runs and res.run_ids[1] not in rated
+    assert runs[res.run_ids[1]]["seed"] == t.seed and res.run_ids[0] in rated
+    # Escape while driving: that run is not stored, and the message says so
+    res2, _ = _run(spec, tmp_path, EscapeScript(drive=(3, 40)))
+    assert res2.resumed == [0, 1] and sorted(res2.run_ids) == [2]
+    assert res2.interrupted_on == "drive" and res2.interrupted_at == pytest.approx(0.39)
+    msg2 = res2.interruption()
+    assert "0.4 s into it: that run was discarded (not stored)" in msg2
+    assert "run 4 of 4" in msg2 and "the 1 run left" in msg2
+    with ResultStore(tmp_path / "results.sqlite") as store:
+        assert len(store.runs("t_ab")) == 3
+
+
 def test_store_stays_readable_after_an_interruption(tmp_path):
     _run(_spec(repetitions=1), tmp_path, Script(abort_at=(1, 5)))
     con = sqlite3.connect(tmp_path / "results.sqlite")

@@ -16,11 +16,13 @@ resumes where it stopped. The run's ``extra`` JSON holds the blinding (label, bl
 session seed), the input device, the loop timing and the input latency. The window, the HUD
 and the console show the label only, never the configuration (unless ``blind: false``).
 
-An interruption (Escape, the window closed, Ctrl-C) ends the session: every completed run is
-already committed; the run in progress is discarded; a completed but unrated run stays
-unrated. ``injector(screen, context) -> [pygame events]`` scripts a session (tests,
-benchmarks): its events are posted to pygame's queue before each poll, so they take the same
-path as a real device's.
+An interruption (Escape, the window closed, Ctrl-C) ends the session; what it cost depends on
+where it came (:meth:`SessionResult.interruption` says it): on a ready screen nothing; while
+driving, that run (it is not stored); on the rating form, only that run's ratings (the run
+was stored before the form opened and stays stored, unrated). Every other completed run is
+already committed. ``injector(screen, context) -> [pygame events]`` scripts a session (tests,
+benchmarks, ``drive --script``): its events are posted to pygame's queue before each poll, so
+they take the same path as a real device's.
 """
 
 from __future__ import annotations
@@ -89,6 +91,12 @@ class SessionResult:
     resumed: list[int] = field(default_factory=list)
     rated: list[int] = field(default_factory=list)
     interrupted: bool = False
+    # where the interruption came: "ready", "drive", "stored" (between the store write and
+    # the form), "rating" or "message" (the closing screen), the trial it came in and, while
+    # driving, how far into the run (s)
+    interrupted_on: str | None = None
+    interrupted_trial: int | None = None
+    interrupted_at: float | None = None
     episodes: dict[int, Episode] = field(default_factory=dict)
     store_path: Path | None = None
     balanced: bool = True
@@ -96,6 +104,45 @@ class SessionResult:
     @property
     def completed(self) -> int:
         return len(self.run_ids) + len(self.resumed)
+
+    @property
+    def unrated(self) -> list[int]:
+        """Trials driven and stored now whose rating form was not submitted."""
+        if not self.spec.rate:
+            return []
+        return [i for i in self.run_ids if i not in self.rated]
+
+    def interruption(self) -> str | None:
+        """What an interruption cost, in words (None when the session ran to its end)."""
+        if not self.interrupted:
+            return None
+        left = len(self.trials) - self.completed
+        resume = (
+            f"rerun the same command to drive the {left} run{'s' * (left != 1)} left"
+            if left
+            else "nothing is left to drive"
+        )
+        where = self.interrupted_on
+        if where == "message" or self.interrupted_trial is None:
+            return f"ended on the closing screen: every run is stored; {resume}"
+        t = self.trials[self.interrupted_trial]
+        run = f"run {t.index + 1} of {len(self.trials)} ({_shown(self.spec, t)})"
+        if where == "ready":
+            return f"ended on the ready screen of {run}: it was not started; {resume}"
+        if where == "stored":
+            return f"ended just after {run} was stored; {resume}"
+        if where == "rating":
+            return (
+                f"ended on the rating form of {run}: the run is stored, its ratings are not "
+                f"(it stays unrated); {resume}"
+            )
+        at = "" if self.interrupted_at is None else f" {self.interrupted_at:.1f} s into it"
+        return f"ended while driving {run}{at}: that run was discarded (not stored); {resume}"
+
+
+def _shown(spec: SessionSpec, t: Trial) -> str:
+    """What the driver sees of a trial: its label (the configuration only when not blind)."""
+    return f"Car {t.label}" if spec.blind else t.label
 
 
 def run_metrics(signals: dict[str, np.ndarray], fs: float) -> tuple[dict, dict[str, str]]:
@@ -353,6 +400,7 @@ def run_session(
 
     store = ResultStore(out_dir / "results.sqlite")
     app: DriveApp | None = None
+    stage: tuple[str, int | None] = ("ready", None)
     try:
         done = store.done_keys(spec.name)
         todo = [t for t in trials if key(t).as_tuple() not in done]
@@ -369,12 +417,14 @@ def run_session(
             obs, info = env.reset(seed=t.seed)
             controls = _controls(app, env)
             controls.reset(app.axis_value())
-            shown = f"Car {t.label}" if spec.blind else t.label
+            shown = _shown(spec, t)
             progress = f"run {t.index + 1} of {len(trials)}"
             hud = Hud(label=shown, progress=progress, duration=spec.duration,
                       speed_kmh=env.config.speed_kmh)  # fmt: skip
             ctx = {"trial": t.index, "label": t.label, "progress": progress, "app": app}
+            stage = ("ready", t.index)
             app.ready(env, info, hud, controls, ctx)
+            stage = ("drive", t.index)
             joystick = controls.o.input == "joystick"
             tol = env.config.lateral_tolerance
 
@@ -435,6 +485,7 @@ def run_session(
                     extra,
                 )  # fmt: skip
             )
+            stage = ("stored", t.index)
             result.run_ids[t.index] = run_id
             result.episodes[t.index] = ep
             tm = ep.timing
@@ -443,14 +494,18 @@ def run_session(
                 f"{tm.missed_deadlines} missed deadlines, frame p99 {1e3 * tm.work_p99:.2f} ms"
             )
             if spec.rate:
+                stage = ("rating", t.index)
                 title = f"Rate {shown}  ({progress})"
                 ratings = app.rate(spec.attributes, title, ctx)
                 store.write_ratings(run_id, ratings, rater)
                 result.rated.append(t.index)
+        stage = ("message", None)
         done_line = "Your ratings are stored." if spec.rate else "The runs are stored."
         app.message(["Session complete - thank you.", done_line], {})
-    except (Aborted, KeyboardInterrupt):
+    except (Aborted, KeyboardInterrupt) as err:
         result.interrupted = True
+        result.interrupted_on, result.interrupted_trial = stage
+        result.interrupted_at = getattr(err, "at", None) if stage[0] == "drive" else None
     finally:
         if app is not None:
             app.close()

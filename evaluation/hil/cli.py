@@ -191,7 +191,7 @@ def cmd_drive(args: argparse.Namespace) -> int:
         f"{len(res.resumed)} from before, {len(res.rated)} rated now)"
     )
     if res.interrupted:
-        print("interrupted: the run in progress was discarded; rerun the same command to resume")
+        print(f"interrupted: {res.interruption()}")
     if spec.rate:
         print(f"report: aerohandling evaluate --ratings --out {out}")
     return 0

@@ -38,7 +38,12 @@ ENDINGS = ("completed", "instability", "departure", "off_road")
 
 
 class Aborted(Exception):
-    """The driver aborted the session (Escape or the window closed)."""
+    """The driver aborted the session (Escape or the window closed); ``at``: the run's time
+    (s) when it came during a run, else None."""
+
+    def __init__(self, message: str, at: float | None = None) -> None:
+        super().__init__(message)
+        self.at = at
 
 
 @dataclass
@@ -131,7 +136,7 @@ def _run(env, n, controls, pacer, collect, draw, draw_every, on_departure, rec, 
         pacer.wait()
         for event, stamp in collect(k, info):
             if is_abort(event):
-                raise Aborted("aborted by the driver")
+                raise Aborted("aborted by the driver", at=float(info["time"]))
             controls.handle(event, stamp)
         a, stamps = controls.action(float(info["state"][pl.TSW]))
         t_start = clock()
