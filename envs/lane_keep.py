@@ -139,6 +139,7 @@ class LaneKeepCore:
         self.wheelbase = self.params.wheelbase
         self._u = np.zeros((n, pl.N_U))
         self._u[:, pl.U_FZ : pl.U_MY + 1] = self.aero.mean_vertical
+        self._u0 = self._u.copy()  # a reset car's inputs: none left over from its last run
         self.t = np.zeros(n)
         self.s = np.zeros(n)
         self.steps = np.zeros(n, dtype=np.int64)
@@ -173,6 +174,7 @@ class LaneKeepCore:
         self.t[cars] = 0.0
         self.s[cars] = 0.0
         self.steps[cars] = 0
+        self._u[cars] = self._u0[cars]
         self._refresh_outputs(cars)
 
     def _refresh_outputs(self, cars: np.ndarray) -> None:

@@ -63,6 +63,22 @@ def test_seeding_reproduces_episodes_exactly():
     assert not np.array_equal(a, c)
 
 
+def test_a_reused_env_resets_to_exactly_what_a_fresh_one_starts_with():
+    """Nothing of a run survives a reset: the outputs at reset (lateral acceleration,
+    steering-wheel torque) once took the last run's aero loads and road heights."""
+    opts = {"privileged_info": True, "road_class": "A", "turbulence_intensity": 0.05}
+    used = LaneKeepEnv(**opts)
+    _rollout(used, 3, 200, _wiggle)
+    obs, info = used.reset(seed=7)
+    fresh_obs, fresh = LaneKeepEnv(**opts).reset(seed=7)
+    assert np.array_equal(obs, fresh_obs)
+    for key in ("state", "outputs", "aero_loads"):
+        assert np.array_equal(info[key], fresh[key]), key
+    a, ra = _rollout(used, 7, 100, _wiggle)
+    b, rb = _rollout(LaneKeepEnv(**opts), 7, 100, _wiggle)
+    assert np.array_equal(a, b) and np.array_equal(ra, rb)
+
+
 @pytest.mark.parametrize("opts", [{}, {"tyre_model": "linear", "road_class": "A"}])
 def test_batched_equals_single_bitwise(opts):
     n, steps, seed = 5, 300, 100
