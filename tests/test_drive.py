@@ -110,6 +110,22 @@ def test_pacer_on_time_has_exact_period_and_no_misses():
     assert s.work_p99 == pytest.approx(0.004) and s.lateness_max == pytest.approx(0.0)
 
 
+def test_unpaced_pacer_never_waits_and_counts_frames_over_a_period():
+    clk = FakeClock()
+    polls: list[float] = []
+    p = Pacer(0.01, clock=clk, sleep=clk.sleep, poll=polls.append, spin=0.0, paced=False)
+    starts = []
+    for k in range(6):
+        starts.append(p.wait())
+        clk.work(0.015 if k == 2 else 0.002)
+        p.done()
+    s = p.stats()
+    assert clk.sleeps == [] and len(polls) == 6  # one pump per frame, no waiting
+    assert np.allclose(np.diff(starts), [0.002, 0.002, 0.015, 0.002, 0.002])
+    assert s.missed_deadlines == 1 and s.overruns == 1 and s.slips == 0
+    assert s.lateness_max == 0.0
+
+
 def test_pacer_rejects_bad_options():
     with pytest.raises(ValueError, match="period"):
         Pacer(0.0)
@@ -583,29 +599,25 @@ def test_cli_errors(tmp_path, capsys):
     assert "big_wing" in capsys.readouterr().err
 
 
-def test_free_drive_from_the_cli(tmp_path, monkeypatch, capsys):
-    import dataclasses
-
-    import aerohandling.evaluation.hil.app as app
-
-    real = app.run_session
-    clk = FakeClock()
-
-    def scripted(spec, out, rater, seed, options, log=None):
-        options = dataclasses.replace(options, headless=True, spin_s=0.0)
-        return real(spec, out, rater, seed, options, Script(), clk, clk.sleep, log)
-
-    monkeypatch.setattr(app, "run_session", scripted)
+def test_free_drive_from_the_cli(tmp_path, capsys):
+    """The CLI's free drive, driven by a script (the real path, unpaced, no window)."""
+    script = tmp_path / "tap.yaml"
+    script.write_text(
+        "runs:\n  - steer: [{t: 0.2, press: left}, {t: 0.3, release: left}]\n"
+        "    ratings: [6, 7, 8, 9]\n"
+    )
     argv = ["drive", "--out", str(tmp_path), "--configuration", "combi_lamp_vg", "--duration",
-            "1", "--seed", "5", "--rate", "--env-option", "lateral_aero=false"]  # fmt: skip
+            "1", "--seed", "5", "--rate", "--env-option", "lateral_aero=false", "--script",
+            str(script)]  # fmt: skip
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "free drive: combi_lamp_vg" in out and "1 of 1 runs in the store" in out
     with ResultStore(tmp_path / "results.sqlite") as store:
         (run,) = store.runs("free_drive")
         assert run["configuration"] == "combi_lamp_vg" and run["seed"] == 5
+        assert run["driver"] == "script:tap"
         assert json.loads(run["extra"])["label"] == "combi_lamp_vg"  # not blind
-        assert len(store.rating_rows()) == 4
+        assert sorted(r["rating"] for r in store.rating_rows()) == [6.0, 7.0, 8.0, 9.0]
 
 
 def test_viewer_draws_every_driven_scenario(pg):

@@ -11,6 +11,8 @@ Modules (pygame is imported only by those that draw or read devices):
   ``aerohandling.drivers.rollout``;
 - ``ratings`` (pygame): the SAE J1441 rating form;
 - ``app`` (pygame): the window, its screens and :func:`run_session` (store writes);
+- ``script``: script files of ``drive --script`` (:class:`DriveScript`, :func:`load_script`)
+  and :class:`ScriptedDriver`, which replays one through a real session;
 - ``analysis``: ratings beside metrics, paired statistics, correlations (the report of
   ``aerohandling evaluate --ratings``).
 
@@ -32,6 +34,9 @@ _LAZY = {
     "TimingStats": "timing",
     "run_session": "app",
     "DriveOptions": "app",
+    "DriveScript": "script",
+    "ScriptedDriver": "script",
+    "load_script": "script",
     "ratings_summary": "analysis",
 }
 

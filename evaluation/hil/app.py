@@ -6,14 +6,17 @@
         reset the run's env (its configuration, the block's seed)
         ready screen     "Car 417 - run 2 of 4", press Space / a wheel button / click
         drive            aerohandling.evaluation.hil.loop.drive_episode, in real time
-        store            the run and its objective metrics (aerohandling.evaluation.metrics), one
-        transaction rating form      the session's attributes, SAE J1441 1-10 (if the session rates)
+        trace            the run's record, OUT/traces/drive/... .npz (every channel, float64)
+        store            the run and its objective metrics (aerohandling.evaluation.metrics),
+                         one transaction
+        rating form      the session's attributes, SAE J1441 1-10 (if the session rates)
         store            the ratings (ResultStore.write_ratings, rater = --rater)
 
-Store key: campaign = the session's name, driver = ``human:<rater>``, scenario = the session's
-scenario, seed = the run's env seed, so a session run again with the same seed and rater
-resumes where it stopped. The run's ``extra`` JSON holds the blinding (label, block, position,
-session seed), the input device, the loop timing and the input latency. The window, the HUD
+Store key: campaign = the session's name, driver = ``human:<rater>`` (``script:<rater>`` for a
+scripted session), scenario = the session's scenario, seed = the run's env seed, so a session
+run again with the same seed and rater resumes where it stopped. The run's ``extra`` JSON
+holds the blinding (label, block, position, session seed), the input device, the loop timing,
+the input latency and the trace file with the SHA-256 of its channels. The window, the HUD
 and the console show the label only, never the configuration (unless ``blind: false``).
 
 An interruption (Escape, the window closed, Ctrl-C) ends the session; what it cost depends on
@@ -27,6 +30,7 @@ they take the same path as a real device's.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -36,9 +40,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
+from urllib.parse import quote
 
 import numpy as np
 
+from aerohandling.core.files import atomic_write
+from aerohandling.drivers.rollout import CHANNELS
 from aerohandling.evaluation.campaign import code_version
 from aerohandling.evaluation.metrics import METRICS, compute_metrics
 from aerohandling.evaluation.store import ResultStore, RunKey, RunResult
@@ -73,6 +80,8 @@ class DriveOptions:
     fov_deg: float = 55.0
     menu_hz: float = 30.0
     spin_s: float = 5e-4  # busy-wait before each release (0 with a simulated clock)
+    realtime: bool = True  # pace the loop at the env's rate; False: as fast as it runs (scripts)
+    devices: bool = True  # read real devices; False: only scripted events, and Esc / closing
 
     def __post_init__(self) -> None:
         from aerohandling.envs.viewer import check_size
@@ -199,7 +208,8 @@ class DriveApp:
         )
         self.joystick = None
         self.input = options.input
-        if self.input in ("auto", "joystick") and pygame.joystick.get_count() > options.joystick:
+        wanted = self.input in ("auto", "joystick") and options.devices
+        if wanted and pygame.joystick.get_count() > options.joystick:
             self.joystick = pygame.joystick.Joystick(options.joystick)
             self.joystick.init()
             self.input = "joystick"
@@ -229,6 +239,10 @@ class DriveApp:
                 self.pg.event.post(ev)
         self.pump()
         out, self._buffer = self._buffer, []
+        if not self.o.devices:  # a script's session: a person can only end it
+            from .controls import is_abort
+
+            out = [(e, s) for e, s in out if getattr(e, "scripted", False) or is_abort(e)]
         return out
 
     def axis_value(self) -> float | None:
@@ -245,7 +259,8 @@ class DriveApp:
 
     # -- screens ------------------------------------------------------------------------------
     def _menu_wait(self) -> None:
-        self.sleep(1.0 / self.o.menu_hz)
+        if self.o.realtime:
+            self.sleep(1.0 / self.o.menu_hz)
 
     def ready(self, env, info: dict[str, Any], hud, controls, context: dict[str, Any]) -> None:
         """Show the start of the run until the driver starts it; Aborted on Escape."""
@@ -358,6 +373,32 @@ def _env(options: dict[str, Any]):
     return env
 
 
+def trace_digest(signals: dict[str, np.ndarray]) -> str:
+    """SHA-256 of a run's record: every channel of ``CHANNELS`` in order, as float64 bytes
+    (equal digests: bit-identical records)."""
+    h = hashlib.sha256()
+    for name in CHANNELS:
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(signals[name], dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def write_trace(
+    out_dir: Path, session: str, driver: str, seed: int, trial: int, signals: dict[str, np.ndarray]
+) -> dict[str, str]:
+    """Write a run's record (every channel, float64) atomically to
+    ``OUT/traces/drive/<session>/<kind>-<rater>_seed<S>_run<NNN>_<digest>.npz`` (the digest in the
+    name: a rerun under another code version never overwrites a stored run's trace); returns
+    ``extra.trace``: the file, relative to OUT, and :func:`trace_digest`."""
+    arrays = {c: np.asarray(signals[c], dtype=np.float64) for c in CHANNELS}
+    digest = trace_digest(arrays)
+    who = "-".join(quote(part, safe="") for part in driver.split(":", 1))  # human-alice
+    stem = f"{who}_seed{seed}_run{trial + 1:03d}_{digest[:12]}"
+    name = f"traces/drive/{quote(session, safe='')}/{stem}.npz"
+    atomic_write(out_dir / name, lambda fh: np.savez_compressed(fh, **arrays), binary=True)
+    return {"file": name, "sha256": digest}
+
+
 def session_env_options(spec: SessionSpec, configuration: str) -> dict[str, Any]:
     """The env options of a session run; a human's servo needs more rate than the models'
     1.5 rad/s, so angle_rate runs default to 2 pi rad/s per unit action."""
@@ -377,8 +418,13 @@ def run_session(
     clock: Callable[[], float] = time.perf_counter,
     sleep: Callable[[float], None] = time.sleep,
     log: Callable[[str], None] | None = None,
+    driver: str = "human",
+    extra: dict[str, Any] | None = None,
 ) -> SessionResult:
-    """Drive ``spec`` (see the module docstring) into ``out/results.sqlite``."""
+    """Drive ``spec`` (see the module docstring) into ``out/results.sqlite``; ``driver``: the
+    kind in the store's driver (``human``; ``script`` for a scripted session, so a person's
+    runs and a script's never resume each other) and ``extra.driver_type``; ``extra``: added
+    to every run's ``extra``."""
     from aerohandling.envs.viewer import Hud
     from aerohandling.vehicle import plant as pl
 
@@ -386,10 +432,11 @@ def run_session(
 
     if not rater or any(c.isspace() for c in rater):
         raise ValueError(f"rater must be a non-empty name without spaces, got {rater!r}")
+    kind = driver
     seed = spec.seed if seed is None else int(seed)
     trials = make_schedule(spec, seed)
     version = code_version()
-    driver = f"human:{rater}"
+    driver = f"{kind}:{rater}"
     out_dir = Path(out)
     result = SessionResult(spec, seed, trials, store_path=out_dir / "results.sqlite")
     result.balanced = is_balanced(trials)
@@ -439,18 +486,21 @@ def run_session(
                 app.view.draw(app.screen, env.core, hud)
                 app.pg.display.flip()
 
-            def collect(k: int, info: dict[str, Any], ctx=ctx) -> list:
+            def collect(k: int, info: dict[str, Any], ctx=ctx, dt=dt) -> list:
                 # the script (tests, benchmarks) may read the state; the display never does
                 return app.collect(
-                    "drive", {**ctx, "step": k, "t": info["time"], "state": info["state"]}
+                    "drive",
+                    {**ctx, "step": k, "dt": dt, "t": info["time"], "state": info["state"]},
                 )
 
-            pacer = Pacer(dt, clock=clock, sleep=sleep, poll=app.pump, spin=options.spin_s)
+            pacer = Pacer(dt, clock=clock, sleep=sleep, poll=app.pump, spin=options.spin_s,
+                          paced=options.realtime)  # fmt: skip
             t0 = time.perf_counter()
             ep = drive_episode(env, t.seed, spec.duration, controls, pacer, collect, draw,
                                draw_every, spec.on_departure, start=(obs, info))  # fmt: skip
             metrics, failed = run_metrics(ep.rollout.signals, ep.rollout.fs)
-            extra: dict[str, Any] = {
+            trace = write_trace(out_dir, spec.name, driver, seed, t.index, ep.rollout.signals)
+            run_extra: dict[str, Any] = {
                 "session": spec.name,
                 "session_seed": seed,
                 "trial": t.index,
@@ -462,7 +512,7 @@ def run_session(
                 "rater": rater,
                 "input": controls.o.input,
                 "action_mode": env.config.action_mode,
-                "driver_type": "human",
+                "driver_type": kind,
                 "scenario_type": spec.scenario,
                 "duration": spec.duration,
                 "ended": ep.ended,
@@ -471,10 +521,13 @@ def run_session(
                 "timing": ep.timing.as_dict(),
                 "latency": ep.latency,
                 "candidates": {a: spec.candidate_metrics(a) for a in spec.attributes},
+                "paced": options.realtime,
+                "trace": trace,
                 **spec.file_sources(t.configuration),  # files: path, name, sha256
+                **(extra or {}),
             }
             if failed:
-                extra["metric_errors"] = failed
+                run_extra["metric_errors"] = failed
             run_id = store.write_run(
                 RunResult(
                     key(t),
@@ -482,16 +535,21 @@ def run_session(
                     ep.terminated,
                     ep.rollout.steps,
                     time.perf_counter() - t0,
-                    extra,
+                    run_extra,
                 )  # fmt: skip
             )
             stage = ("stored", t.index)
             result.run_ids[t.index] = run_id
             result.episodes[t.index] = ep
             tm = ep.timing
+            if options.realtime:
+                pace = f"{tm.missed_deadlines} missed deadlines"
+            else:  # the deadlines mean nothing unpaced: say how fast it ran instead
+                speed = dt / tm.period_mean if tm.period_mean > 0 else float("inf")
+                pace = f"unpaced, {speed:.1f}x real time"
             say(
-                f"{progress} (Car {t.label}) stored: {ep.ended}, {tm.frames} steps, "
-                f"{tm.missed_deadlines} missed deadlines, frame p99 {1e3 * tm.work_p99:.2f} ms"
+                f"{progress} ({shown}) stored: {ep.ended}, {tm.frames} steps, {pace}, "
+                f"frame p99 {1e3 * tm.work_p99:.2f} ms"
             )
             if spec.rate:
                 stage = ("rating", t.index)

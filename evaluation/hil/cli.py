@@ -35,7 +35,8 @@ def add_drive_parser(sub: argparse._SubParsersAction) -> None:
         "--session: a blind, randomised, counterbalanced A/B session; after each run rate the "
         "attributes on SAE J1441's 1-10 scale. Runs, metrics and ratings go to "
         "OUT/results.sqlite (report: aerohandling evaluate --ratings). Esc ends; rerun the "
-        "same command to resume a session. See docs/drive.md.",
+        "same command to resume a session. --script replays a script file's inputs instead of "
+        "a person (a demo: --script demo). See docs/drive.md.",
     )
     dr.add_argument(
         "--session",
@@ -43,7 +44,12 @@ def add_drive_parser(sub: argparse._SubParsersAction) -> None:
         metavar="FILE",
         help="session YAML, or a shipped name such as ab_vg (configs/sessions/)",
     )
-    dr.add_argument("--rater", default="anonymous", help="your name in the store (no spaces)")
+    dr.add_argument(
+        "--rater",
+        default=None,
+        help="your name in the store, no spaces (default anonymous; with --script the script's "
+        "file name)",
+    )
     dr.add_argument("--out", default=None, help=f"output folder (default {DEFAULT_OUT})")
     dr.add_argument(
         "--seed",
@@ -73,6 +79,19 @@ def add_drive_parser(sub: argparse._SubParsersAction) -> None:
         metavar="KEY=VALUE",
         help="any other LaneKeep option (JSON value), repeatable",
     )
+    scr = dr.add_argument_group("scripted (no person: a demo, a smoke test)")
+    scr.add_argument(
+        "--script",
+        default=None,
+        metavar="FILE",
+        help="replay a script file's inputs (start, steering, ratings) through the real session "
+        "path, or a shipped name such as demo (configs/drive_scripts/); no window and not paced "
+        "unless asked; the same script and seed give bit-identical records",
+    )
+    scr.add_argument(
+        "--realtime", action="store_true", help="with --script: pace the runs in real time"
+    )
+    scr.add_argument("--window", action="store_true", help="with --script: show the window")
     dev = dr.add_argument_group("input device")
     dev.add_argument(
         "--input",
@@ -127,9 +146,13 @@ def _list_joysticks() -> int:
 
 
 def cmd_drive(args: argparse.Namespace) -> int:
+    import dataclasses
     import secrets
 
+    from aerohandling.core.config import file_sha256
+
     from .app import DriveOptions, run_session
+    from .script import load_script, script_path
     from .session import SessionSpec, load_session
 
     try:
@@ -153,8 +176,12 @@ def cmd_drive(args: argparse.Namespace) -> int:
         fov_deg=args.fov_deg,
     )
     out = Path(args.out) if args.out else DEFAULT_OUT
-    if args.session:
-        spec = load_session(args.session)
+    script = load_script(args.script) if args.script else None
+    if script is None and (args.realtime or args.window):
+        raise ValueError("--realtime and --window go with --script")
+    session = args.session or (script.session if script else None)
+    if session:
+        spec = load_session(session)
         seed = args.seed
     else:
         env = dict(args.env_option or [])
@@ -173,19 +200,36 @@ def cmd_drive(args: argparse.Namespace) -> int:
             rate=args.rate,
             seeds=[seed],
         )
+    rater = args.rater or "anonymous"
+    driver, extra, injector = "human", None, None
+    if script is not None:
+        from .script import ScriptedDriver
+
+        path = script_path(args.script)
+        script.check(spec, str(path))
+        if args.input not in ("auto", script.input):
+            raise ValueError(f"--input {args.input}: the script {path} steers by {script.input}")
+        options = dataclasses.replace(options, input=script.input, headless=not args.window,
+                                      realtime=args.realtime, devices=False)  # fmt: skip
+        rater = args.rater or path.stem
+        driver, injector = "script", ScriptedDriver(script)
+        extra = {"script": {"file": str(path.resolve()), "sha256": file_sha256(path)}}
+        pace = "in real time" if args.realtime else "as fast as it runs"
+        print(f"script {path} ({script.input}): {'window' if args.window else 'no window'}, {pace}")
     from .session import is_balanced, make_schedule
 
     trials = make_schedule(spec, seed)
-    if args.session:
+    if session:
         print(
             f"session {spec.name}: {len(trials)} runs ({spec.repetitions} blocks x "
             f"{len(spec.configurations)} configurations, {spec.duration:g} s each), "
             f"counterbalanced: {'yes' if is_balanced(trials) else 'no (across drivers only)'}; "
-            f"rater {args.rater}; store {out / 'results.sqlite'}"
+            f"rater {rater}; store {out / 'results.sqlite'}"
         )
     else:
         print(f"free drive: {spec.configurations[0]}, {spec.scenario}, seed {seed}")
-    res = run_session(spec, out, args.rater, seed, options, log=print)
+    res = run_session(spec, out, rater, seed, options, injector, log=print, driver=driver,
+                      extra=extra)  # fmt: skip
     print(
         f"{res.completed} of {len(res.trials)} runs in the store ({len(res.run_ids)} driven now, "
         f"{len(res.resumed)} from before, {len(res.rated)} rated now)"

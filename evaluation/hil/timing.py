@@ -8,6 +8,10 @@ is a *missed deadline*; the next frame then starts at once (catch-up, the schedu
 When the loop falls more than ``max_lag`` behind (a stalled window, a debugger), the
 schedule is re-anchored at the present instead of racing to catch up (a *slip*, counted).
 
+Unpaced (``paced=False``, a scripted session run as fast as it goes): no waiting, each frame
+starts when the previous one ends; a missed deadline is then a frame whose own work took
+longer than a period (it would have missed in real time too).
+
 The clock and sleep are injectable, so the accounting is tested deterministically with a
 fake clock; real timing is only measured in ``benchmarks/bench_drive.py``.
 """
@@ -73,6 +77,7 @@ class Pacer:
         poll_interval: float = 1e-3,
         spin: float = 5e-4,
         max_lag: float = 0.1,
+        paced: bool = True,
     ) -> None:
         if not period > 0:
             raise ValueError(f"period must be > 0, got {period}")
@@ -89,6 +94,7 @@ class Pacer:
         self.poll_interval = float(poll_interval)
         self.spin = float(spin)
         self.max_lag = float(max_lag)
+        self.paced = bool(paced)
         self.start()
 
     def start(self) -> None:
@@ -109,7 +115,16 @@ class Pacer:
         return self.t0 + self.k * self.period
 
     def wait(self) -> float:
-        """Block until the current frame's release (pumping input meanwhile); returns now."""
+        """Block until the current frame's release (pumping input meanwhile); returns now.
+        Unpaced: pump once and return at once."""
+        if not self.paced:
+            now = self.clock()
+            if self.poll is not None:
+                self.poll(now)
+            self._release = self._frame_start = now
+            self._starts.append(now)
+            self._late.append(0.0)
+            return now
         release = self.release_time
         while True:
             now = self.clock()
