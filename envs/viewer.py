@@ -202,12 +202,14 @@ class HudLayout:
 
     ``widgets``: name -> the rectangle the widget covers (no two overlap, all inside the
     window; "lane" is reserved even while the warning is off); ``labels``: the strings drawn;
+    ``chips``: the dark backdrops drawn under the text over the sky (status, speed, LANE);
     the shapes: the top view's panel and caption strip, the wheel (centre x, y, radius), the
     torque bar, the message panel (None without a message).
     """
 
     widgets: dict[str, pygame.Rect]
     labels: list[Label]
+    chips: list[pygame.Rect]  # translucent backdrops of the text over the sky
     top_view: pygame.Rect | None
     caption: pygame.Rect | None
     wheel: tuple[float, float, float]
@@ -239,6 +241,7 @@ class DriverView:
         self.top_view = top_view
         self.horizon = 0.42 * self.h
         self.painter = painter or TextPainter()
+        self._chips: dict[tuple[int, int], Any] = {}
         d_near = self.f * self.eye_height / (self.h - self.horizon)
         self.d = np.geomspace(0.9 * d_near, 400.0, 28)
         self._y_list = self._sy(self.d).tolist()
@@ -369,6 +372,16 @@ class DriverView:
                                (cx - 1.25 * r * math.sin(target), cy - 1.25 * r * math.cos(target)),
                                4 * u, max(1, round(u)))  # fmt: skip
 
+    def _chip(self, surf, rect: pygame.Rect) -> None:
+        """A translucent dark backdrop, its surface cached by size (drawn every frame)."""
+        img = self._chips.get(rect.size)
+        if img is None:
+            if len(self._chips) > 32:
+                self._chips.clear()
+            img = self._chips[rect.size] = pygame.Surface(rect.size, pygame.SRCALPHA)
+            img.fill((*PANEL, 110))
+        surf.blit(img, rect)
+
     def _torque_bar(self, surf, bar: pygame.Rect, torque: float, full: float) -> None:
         cx, half, top, bh = bar.centerx, bar.width / 2, bar.top, bar.height
         tick = max(3, round(4 * self.u))
@@ -402,26 +415,46 @@ class DriverView:
             return label.rect
 
         # top centre, reserved even when off so the label never runs into it
+        # text over the sky sits on dark translucent chips (white on sky blue reads poorly)
+        px, py = round(6 * u), round(3 * u)
+        chips: list[pygame.Rect] = []
         lane = p.place("LANE", (w / 2, round(14 * u)), self.fs(36), WARN, "midtop", True)
-        wid["lane"] = lane.rect
+        wid["lane"] = lane.rect.inflate(2 * px, 2 * py)
         if hud.lane_departure:
             labels.append(lane)
-        speed = put("speed", p.place(f"{hud.speed_kmh:.0f} km/h", (w - e, round(10 * u)),
-                                     self.fs(40), TEXT, "topright", True))  # fmt: skip
-        room = lane.rect.left - gap - e  # the label column, up to the LANE warning
+            chips.append(wid["lane"])
+        speed = p.place(f"{hud.speed_kmh:.0f} km/h", (w - e, round(10 * u)), self.fs(40), TEXT,
+                        "topright", True)  # fmt: skip
+        labels.append(speed)
+        wid["speed"] = speed.rect.inflate(2 * px, 2 * py)
+        chips.append(wid["speed"])
+        # top left: label and progress on one chip, as wide as the widest line of the run
+        room = wid["lane"].left - gap - e - px
+        status: list[Label] = []
         if hud.label:
             size = self.fs(34)
-            put("label", p.place(p.fit(hud.label, size, room, True), (e, round(10 * u)), size,
-                                 TEXT, "topleft", True))  # fmt: skip
-        line = "  ".join(t for t in (hud.progress, f"{hud.time:5.1f} / {hud.duration:.0f} s") if t)
+            status.append(p.place(p.fit(hud.label, size, room, True), (e, round(10 * u)), size,
+                                  TEXT, "topleft", True))  # fmt: skip
+
+        def progress(t: float) -> str:
+            return "  ".join(q for q in (hud.progress, f"{t:5.1f} / {hud.duration:.0f} s") if q)
+
         size = self.fs(22)
-        put("progress", p.place(p.fit(line, size, room), (e, round(44 * u)), size))
+        status.append(p.place(p.fit(progress(hud.time), size, room), (e, round(44 * u)), size))
+        last = p.font(size).size(progress(max(hud.duration, hud.time)))[0]  # the run's widest
+        widest = max([last] + [q.rect.width for q in status])
+        top, bottom = status[0].rect.top, status[-1].rect.bottom
+        wid["status"] = pygame.Rect(e - px, top - py, min(widest, room) + 2 * px,
+                                    bottom - top + 2 * py)  # fmt: skip
+        chips.append(wid["status"])
+        labels.extend(status)
         # top right: the top view under the speed, its caption on a strip below it
         top_view = caption = None
         right = w - e  # the message stays left of the top view
         if self.top_view:
             ww, hh = round(180 * u), round(250 * u)
-            top_view = pygame.Rect(w - e - ww, max(speed.bottom, lane.rect.bottom) + gap, ww, hh)
+            below = max(wid["speed"].bottom, wid["lane"].bottom) + gap
+            top_view = pygame.Rect(w - e - ww, below, ww, hh)
             size = self.fs(16)
             cap = p.place("top view", (top_view.left + round(5 * u), top_view.bottom + 1), size,
                           DIM)  # fmt: skip
@@ -462,13 +495,15 @@ class DriverView:
             panel = placed[0].rect.unionall([q.rect for q in placed]).inflate(2 * pad, 2 * pad)
             labels.extend(placed)
             wid["message"] = panel
-        return HudLayout(wid, labels, top_view, caption, (cx, cy, r), bar, panel)
+        return HudLayout(wid, labels, chips, top_view, caption, (cx, cy, r), bar, panel)
 
     def _hud(self, surf, hud: Hud, lay: HudLayout) -> None:
         if hud.lane_departure:
             pygame.draw.rect(surf, WARN, (0, 0, self.w, self.h), max(4, round(6 * self.u)))
         self._wheel(surf, lay.wheel, hud.wheel_angle, hud.target_angle)
         self._torque_bar(surf, lay.bar, hud.torque, hud.torque_full_scale)
+        for chip in lay.chips:
+            self._chip(surf, chip)
         if lay.message is not None:
             draw_panel(surf, lay.message, 190)
         for label in lay.labels:

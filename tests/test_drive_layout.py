@@ -97,8 +97,9 @@ def test_hud_fits_without_overlap(size, top_view):
               lane_departure=True, message=READY_MESSAGE)  # fmt: skip
     lay = view.hud_layout(hud)
     window = pygame.Rect(0, 0, *size)
-    assert set(lay.widgets) >= {"label", "progress", "speed", "lane", "wheel", "torque",
-                                "message"} | ({"top_view"} if top_view else set())  # fmt: skip
+    assert set(lay.widgets) == {"status", "speed", "lane", "wheel", "torque", "message"} | (
+        {"top_view"} if top_view else set())  # fmt: skip
+    assert all(window.contains(c) and c in lay.widgets.values() for c in lay.chips)
     assert overlaps(lay.widgets) == []
     assert outside(lay.widgets, window) == []
     # every string lies inside one widget, none shortened
@@ -117,9 +118,10 @@ def test_hud_shortens_a_long_label_instead_of_running_into_the_warning():
     view = DriverView((800, 500))
     long = "configurations/a_very_long_configuration_file_name_of_a_free_drive.yaml"
     lay = view.hud_layout(Hud(label=long, lane_departure=True))
-    (label,) = [lab for lab in lay.labels if lab.rect == lay.widgets["label"]]
+    label = lay.labels[[lab.size for lab in lay.labels].index(view.fs(34))]
     assert label.text.endswith("...") and long.startswith(label.text[:-3])
-    assert not lay.widgets["label"].colliderect(lay.widgets["lane"])
+    assert lay.widgets["status"].contains(label.rect)
+    assert not lay.widgets["status"].colliderect(lay.widgets["lane"])
 
 
 def test_window_smaller_than_the_minimum_is_refused():

@@ -559,7 +559,7 @@ def run_session(
                 result.rated.append(t.index)
         stage = ("message", None)
         done_line = "Your ratings are stored." if spec.rate else "The runs are stored."
-        app.message(["Session complete - thank you.", done_line], {})
+        app.message(["Session complete - thank you.", done_line], {"app": app})
     except (Aborted, KeyboardInterrupt) as err:
         result.interrupted = True
         result.interrupted_on, result.interrupted_trial = stage
