@@ -16,7 +16,14 @@ events waited longer than one control step.
 Targets (issue "Human in the loop"): no missed deadlines at 100 Hz with the default models;
 latency from device to plant <= one control step.
 
+With ``--scripted``: a scripted session (``drive --script``, keyboard taps every 0.5 s) unpaced,
+as fast as it runs, drawing at ``--draw-hz`` and not drawing (the default of a headless
+script); printed: the medians over
+``--repeats`` of its speed (simulated / loop wall time, the paced run being 1 by construction)
+and of the session's wall time per simulated second (loop, metrics, trace and store writes).
+
 Run: python benchmarks/bench_drive.py [--duration 30] [--draw-hz 50] [--inputs keyboard,joystick]
+     python benchmarks/bench_drive.py --scripted [--duration 10] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -128,15 +135,53 @@ def run(kind: str, duration: float, draw_hz: float, size: tuple[int, int], env: 
     return {"timing": ep.timing, "latency": ep.latency, "posted": poster.posted, "ended": ep.ended}
 
 
+def scripted(duration: float, repeats: int, draw_hz: float, size: tuple[int, int],
+             env: dict) -> None:  # fmt: skip
+    """The unpaced scripted session, drawing on and off (see the module docstring)."""
+    from aerohandling.evaluation.hil.script import DriveScript, ScriptedDriver
+
+    spec = SessionSpec(name="bench_script", configurations=["combi_lamp_vg"],
+                       reference="combi_lamp_vg", repetitions=1, duration=duration, env=env,
+                       blind=False, rate=False, seeds=[1])  # fmt: skip
+    taps = []
+    for i, t in enumerate(np.arange(0.5, duration - 0.1, 0.5)):
+        key = "left" if i % 2 == 0 else "right"
+        taps += [{"t": float(t), "press": key}, {"t": float(t) + 0.03, "release": key}]
+    script = DriveScript.model_validate({"runs": [{"steer": taps}]})
+    print(f"\n[scripted, unpaced] {duration:g} s runs, {len(taps)} key events, {repeats} repeats")
+    for draw, what in ((True, f"drawing {draw_hz:g} Hz"), (False, "drawing off (default)")):
+        speed, wall = [], []
+        for _ in range(repeats):
+            opts = DriveOptions(headless=True, realtime=False, devices=False, draw_hz=draw_hz,
+                                size=size, draw=draw)  # fmt: skip
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                res = run_session(spec, tmp, "bench", options=opts,
+                                  injector=ScriptedDriver(script), driver="script")  # fmt: skip
+                wall.append((time.perf_counter() - t0) / duration)
+            (ep,) = res.episodes.values()
+            speed.append(ep.timing.period_nominal / ep.timing.period_mean)
+        print(
+            f"  {what:>21}: loop {np.median(speed):.1f}x real time (paced: 1x); session "
+            f"{np.median(wall):.3f} s wall per simulated s (median of {repeats})"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=30.0, help="seconds per run (default 30)")
     ap.add_argument("--draw-hz", type=float, default=50.0, help="display rate (default 50)")
     ap.add_argument("--size", default="1024x640")
     ap.add_argument("--inputs", default="keyboard,joystick")
+    ap.add_argument("--scripted", action="store_true", help="the unpaced scripted session")
+    ap.add_argument("--repeats", type=int, default=3, help="--scripted: repeats (default 3)")
     args = ap.parse_args()
     size = tuple(int(v) for v in args.size.split("x"))
     env = {"road_class": "A", "turbulence_intensity": 0.03}
+    if args.scripted:
+        print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
+        scripted(args.duration, args.repeats, args.draw_hz, size, env)
+        return
     print(
         f"aerohandling drive loop, headless (SDL dummy), {args.duration:g} s per run, 100 Hz "
         f"control, drawing {args.draw_hz:g} Hz at {size[0]}x{size[1]}, combi_lamp_vg, "

@@ -80,6 +80,7 @@ class TextPainter:
         self._fonts: dict[tuple[int, bool], Any] = {}
         self._cache: OrderedDict = OrderedDict()
         self._cache_size = cache_size
+        self._sizes: dict[tuple[str, int, bool], tuple[int, int]] = {}
         self.log: set[str] = set()
 
     def font(self, size: int, bold: bool = False):
@@ -126,7 +127,7 @@ class TextPainter:
         bold: bool = False,
     ) -> Label:
         """Where :meth:`text` would draw ``text``, without drawing it."""
-        w, h = self.font(size, bold).size(text)
+        w, h = self.size(text, size, bold)
         rect = pygame.Rect(0, 0, w, h)
         setattr(rect, anchor, (int(round(pos[0])), int(round(pos[1]))))
         return Label(text, size, color, bold, rect)
@@ -137,10 +138,20 @@ class TextPainter:
         surf.blit(img, label.rect)
         return label.rect
 
+    def size(self, text: str, size: int, bold: bool = False) -> tuple[int, int]:
+        """(width, height) of ``text`` drawn, px; cached (the HUD measures every frame)."""
+        key = (text, size, bold)
+        wh = self._sizes.get(key)
+        if wh is None:
+            if len(self._sizes) >= self._cache_size:
+                self._sizes.clear()
+            wh = self._sizes[key] = self.font(size, bold).size(text)
+        return wh
+
     def fit(self, text: str, size: int, width: int, bold: bool = False) -> str:
         """``text``, shortened with "..." if it is wider than ``width`` px."""
         font = self.font(size, bold)
-        if font.size(text)[0] <= width:
+        if self.size(text, size, bold)[0] <= width:
             return text
         while text and font.size(text + "...")[0] > width:
             text = text[:-1]
@@ -378,8 +389,9 @@ class DriverView:
         if img is None:
             if len(self._chips) > 32:
                 self._chips.clear()
-            img = self._chips[rect.size] = pygame.Surface(rect.size, pygame.SRCALPHA)
-            img.fill((*PANEL, 110))
+            img = self._chips[rect.size] = pygame.Surface(rect.size)
+            img.fill(PANEL)
+            img.set_alpha(110)  # surface alpha: a cheaper blit than per-pixel alpha
         surf.blit(img, rect)
 
     def _torque_bar(self, surf, bar: pygame.Rect, torque: float, full: float) -> None:
@@ -441,7 +453,7 @@ class DriverView:
 
         size = self.fs(22)
         status.append(p.place(p.fit(progress(hud.time), size, room), (e, round(44 * u)), size))
-        last = p.font(size).size(progress(max(hud.duration, hud.time)))[0]  # the run's widest
+        last = p.size(progress(max(hud.duration, hud.time)), size)[0]  # the run's widest
         widest = max([last] + [q.rect.width for q in status])
         top, bottom = status[0].rect.top, status[-1].rect.bottom
         wid["status"] = pygame.Rect(e - px, top - py, min(widest, room) + 2 * px,

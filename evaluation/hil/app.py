@@ -76,6 +76,7 @@ class DriveOptions:
     axis_torque: float = 6.0  # N m at full deflection (torque mode)
     key_torque: float = 2.5  # N m (torque mode)
     draw_hz: float = 50.0  # display refresh (the plant runs at its own rate)
+    draw: bool = True  # draw the driving view (False: a headless script, nobody watches)
     top_view: bool = True
     fov_deg: float = 55.0
     menu_hz: float = 30.0
@@ -496,8 +497,9 @@ def run_session(
             pacer = Pacer(dt, clock=clock, sleep=sleep, poll=app.pump, spin=options.spin_s,
                           paced=options.realtime)  # fmt: skip
             t0 = time.perf_counter()
-            ep = drive_episode(env, t.seed, spec.duration, controls, pacer, collect, draw,
-                               draw_every, spec.on_departure, start=(obs, info))  # fmt: skip
+            ep = drive_episode(env, t.seed, spec.duration, controls, pacer, collect,
+                               draw if options.draw else None, draw_every, spec.on_departure,
+                               start=(obs, info))  # fmt: skip
             metrics, failed = run_metrics(ep.rollout.signals, ep.rollout.fs)
             trace = write_trace(out_dir, spec.name, driver, seed, t.index, ep.rollout.signals)
             run_extra: dict[str, Any] = {

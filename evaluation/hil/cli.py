@@ -122,7 +122,12 @@ def add_drive_parser(sub: argparse._SubParsersAction) -> None:
     win = dr.add_argument_group("window")
     win.add_argument("--size", type=_size, default=(1024, 640), help="WIDTHxHEIGHT")
     win.add_argument("--fullscreen", action="store_true")
-    win.add_argument("--draw-hz", type=positive, default=50.0, help="display rate (default 50)")
+    win.add_argument(
+        "--draw-hz",
+        type=positive,
+        default=None,
+        help="display rate (default 50; a --script without --window draws only if given)",
+    )
     win.add_argument("--fov-deg", type=positive, default=55.0, help="horizontal field of view")
     win.add_argument("--no-top-view", action="store_true", help="hide the top-view inset")
     dr.set_defaults(func=cmd_drive)
@@ -171,7 +176,7 @@ def cmd_drive(args: argparse.Namespace) -> int:
         invert_axis=args.invert_axis,
         deadzone=args.deadzone,
         key_rate_deg_s=args.key_rate_deg_s,
-        draw_hz=args.draw_hz,
+        draw_hz=args.draw_hz or 50.0,
         top_view=not args.no_top_view,
         fov_deg=args.fov_deg,
     )
@@ -209,8 +214,9 @@ def cmd_drive(args: argparse.Namespace) -> int:
         script.check(spec, str(path))
         if args.input not in ("auto", script.input):
             raise ValueError(f"--input {args.input}: the script {path} steers by {script.input}")
+        draw = args.window or args.draw_hz is not None  # headless, nobody sees the frames
         options = dataclasses.replace(options, input=script.input, headless=not args.window,
-                                      realtime=args.realtime, devices=False)  # fmt: skip
+                                      realtime=args.realtime, devices=False, draw=draw)  # fmt: skip
         rater = args.rater or path.stem
         driver, injector = "script", ScriptedDriver(script)
         extra = {"script": {"file": str(path.resolve()), "sha256": file_sha256(path)}}
