@@ -489,7 +489,8 @@ class DriverView:
         half, bh, tick = round(184 * u), max(8, round(16 * u)), max(3, round(4 * u))
         bar = pygame.Rect(0, 0, 2 * half, bh)
         bar.midbottom = (w // 2, h - round(18 * u))
-        read = p.place(f"steering torque {hud.torque:+5.1f} N m", (w / 2, bar.top - tick - 2),
+        torque = hud.torque if abs(hud.torque) >= 0.05 else 0.0  # no "-0.0"
+        read = p.place(f"steering torque {torque:+5.1f} N m", (w / 2, bar.top - tick - 2),
                        self.fs(20), TEXT, "midbottom")  # fmt: skip
         labels.append(read)
         wid["torque"] = bar.inflate(4, 2 * tick + 4).union(read.rect)
