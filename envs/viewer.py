@@ -104,19 +104,6 @@ class TextPainter:
             self._cache.move_to_end(key)
         return img
 
-    def text(
-        self,
-        surf,
-        text: str,
-        pos: tuple[float, float],
-        size: int = 22,
-        color=TEXT,
-        anchor: str = "topleft",
-        bold: bool = False,
-    ):
-        """Draw ``text`` with its ``anchor`` (a pygame.Rect attribute) at ``pos``; its rect."""
-        return self.draw(surf, self.place(text, pos, size, color, anchor, bold))
-
     def place(
         self,
         text: str,
@@ -126,7 +113,8 @@ class TextPainter:
         anchor: str = "topleft",
         bold: bool = False,
     ) -> Label:
-        """Where :meth:`text` would draw ``text``, without drawing it."""
+        """``text`` placed with its ``anchor`` (a pygame.Rect attribute) at ``pos``, measured
+        but not drawn (:meth:`draw` draws it): layouts place everything first, then check."""
         w, h = self.size(text, size, bold)
         rect = pygame.Rect(0, 0, w, h)
         setattr(rect, anchor, (int(round(pos[0])), int(round(pos[1]))))
