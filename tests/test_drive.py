@@ -110,6 +110,22 @@ def test_pacer_on_time_has_exact_period_and_no_misses():
     assert s.work_p99 == pytest.approx(0.004) and s.lateness_max == pytest.approx(0.0)
 
 
+def test_unpaced_pacer_never_waits_and_counts_frames_over_a_period():
+    clk = FakeClock()
+    polls: list[float] = []
+    p = Pacer(0.01, clock=clk, sleep=clk.sleep, poll=polls.append, spin=0.0, paced=False)
+    starts = []
+    for k in range(6):
+        starts.append(p.wait())
+        clk.work(0.015 if k == 2 else 0.002)
+        p.done()
+    s = p.stats()
+    assert clk.sleeps == [] and len(polls) == 6  # one pump per frame, no waiting
+    assert np.allclose(np.diff(starts), [0.002, 0.002, 0.015, 0.002, 0.002])
+    assert s.missed_deadlines == 1 and s.overruns == 1 and s.slips == 0
+    assert s.lateness_max == 0.0
+
+
 def test_pacer_rejects_bad_options():
     with pytest.raises(ValueError, match="period"):
         Pacer(0.0)
@@ -494,6 +510,47 @@ def test_interrupted_session_keeps_every_completed_run_and_resumes(tmp_path):
     assert summary["unrated_human_runs"] == 1 and summary["sessions"][0]["rated_runs"] == 3
 
 
+class EscapeScript(Script):
+    """Escape (the key, not the window closing) on trial ``rating``'s form or ``drive`` =
+    (trial, step) while driving."""
+
+    def __init__(self, rating=None, drive=None):
+        super().__init__(abort_at=drive)
+        self.escape_rating = rating
+
+    def __call__(self, screen, ctx):
+        if screen == "rating" and ctx["trial"] == self.escape_rating:
+            return [key(pygame.K_ESCAPE)]
+        return super().__call__(screen, ctx)
+
+
+def test_escape_on_the_rating_form_keeps_the_run_and_says_so(tmp_path, capsys):
+    spec = _spec()
+    res, _ = _run(spec, tmp_path, EscapeScript(rating=1))
+    assert res.interrupted and res.interrupted_on == "rating" and res.interrupted_trial == 1
+    assert sorted(res.run_ids) == [0, 1] and res.rated == [0] and res.unrated == [1]
+    msg = res.interruption()
+    t = res.trials[1]
+    assert f"rating form of run 2 of 4 (Car {t.label})" in msg
+    assert "the run is stored, its ratings are not" in msg and "discarded" not in msg
+    assert "the 2 runs left" in msg
+    # the store says the same: the run is there, without a rating row
+    with ResultStore(tmp_path / "results.sqlite") as store:
+        runs = {r["run_id"]: r for r in store.runs("t_ab")}
+        rated = {r["run_id"] for r in store.rating_rows()}
+    assert res.run_ids[1] in runs and res.run_ids[1] not in rated
+    assert runs[res.run_ids[1]]["seed"] == t.seed and res.run_ids[0] in rated
+    # Escape while driving: that run is not stored, and the message says so
+    res2, _ = _run(spec, tmp_path, EscapeScript(drive=(3, 40)))
+    assert res2.resumed == [0, 1] and sorted(res2.run_ids) == [2]
+    assert res2.interrupted_on == "drive" and res2.interrupted_at == pytest.approx(0.39)
+    msg2 = res2.interruption()
+    assert "0.4 s into it: that run was discarded (not stored)" in msg2
+    assert "run 4 of 4" in msg2 and "the 1 run left" in msg2
+    with ResultStore(tmp_path / "results.sqlite") as store:
+        assert len(store.runs("t_ab")) == 3
+
+
 def test_store_stays_readable_after_an_interruption(tmp_path):
     _run(_spec(repetitions=1), tmp_path, Script(abort_at=(1, 5)))
     con = sqlite3.connect(tmp_path / "results.sqlite")
@@ -542,29 +599,25 @@ def test_cli_errors(tmp_path, capsys):
     assert "big_wing" in capsys.readouterr().err
 
 
-def test_free_drive_from_the_cli(tmp_path, monkeypatch, capsys):
-    import dataclasses
-
-    import aerohandling.evaluation.hil.app as app
-
-    real = app.run_session
-    clk = FakeClock()
-
-    def scripted(spec, out, rater, seed, options, log=None):
-        options = dataclasses.replace(options, headless=True, spin_s=0.0)
-        return real(spec, out, rater, seed, options, Script(), clk, clk.sleep, log)
-
-    monkeypatch.setattr(app, "run_session", scripted)
+def test_free_drive_from_the_cli(tmp_path, capsys):
+    """The CLI's free drive, driven by a script (the real path, unpaced, no window)."""
+    script = tmp_path / "tap.yaml"
+    script.write_text(
+        "runs:\n  - steer: [{t: 0.2, press: left}, {t: 0.3, release: left}]\n"
+        "    ratings: [6, 7, 8, 9]\n"
+    )
     argv = ["drive", "--out", str(tmp_path), "--configuration", "combi_lamp_vg", "--duration",
-            "1", "--seed", "5", "--rate", "--env-option", "lateral_aero=false"]  # fmt: skip
+            "1", "--seed", "5", "--rate", "--env-option", "lateral_aero=false", "--script",
+            str(script)]  # fmt: skip
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "free drive: combi_lamp_vg" in out and "1 of 1 runs in the store" in out
     with ResultStore(tmp_path / "results.sqlite") as store:
         (run,) = store.runs("free_drive")
         assert run["configuration"] == "combi_lamp_vg" and run["seed"] == 5
+        assert run["driver"] == "script:tap"
         assert json.loads(run["extra"])["label"] == "combi_lamp_vg"  # not blind
-        assert len(store.rating_rows()) == 4
+        assert sorted(r["rating"] for r in store.rating_rows()) == [6.0, 7.0, 8.0, 9.0]
 
 
 def test_viewer_draws_every_driven_scenario(pg):

@@ -6,25 +6,31 @@
         reset the run's env (its configuration, the block's seed)
         ready screen     "Car 417 - run 2 of 4", press Space / a wheel button / click
         drive            aerohandling.evaluation.hil.loop.drive_episode, in real time
-        store            the run and its objective metrics (aerohandling.evaluation.metrics), one
-        transaction rating form      the session's attributes, SAE J1441 1-10 (if the session rates)
+        trace            the run's record, OUT/traces/drive/... .npz (every channel, float64)
+        store            the run and its objective metrics (aerohandling.evaluation.metrics),
+                         one transaction
+        rating form      the session's attributes, SAE J1441 1-10 (if the session rates)
         store            the ratings (ResultStore.write_ratings, rater = --rater)
 
-Store key: campaign = the session's name, driver = ``human:<rater>``, scenario = the session's
-scenario, seed = the run's env seed, so a session run again with the same seed and rater
-resumes where it stopped. The run's ``extra`` JSON holds the blinding (label, block, position,
-session seed), the input device, the loop timing and the input latency. The window, the HUD
+Store key: campaign = the session's name, driver = ``human:<rater>`` (``script:<rater>`` for a
+scripted session), scenario = the session's scenario, seed = the run's env seed, so a session
+run again with the same seed and rater resumes where it stopped. The run's ``extra`` JSON
+holds the blinding (label, block, position, session seed), the input device, the loop timing,
+the input latency and the trace file with the SHA-256 of its channels. The window, the HUD
 and the console show the label only, never the configuration (unless ``blind: false``).
 
-An interruption (Escape, the window closed, Ctrl-C) ends the session: every completed run is
-already committed; the run in progress is discarded; a completed but unrated run stays
-unrated. ``injector(screen, context) -> [pygame events]`` scripts a session (tests,
-benchmarks): its events are posted to pygame's queue before each poll, so they take the same
-path as a real device's.
+An interruption (Escape, the window closed, Ctrl-C) ends the session; what it cost depends on
+where it came (:meth:`SessionResult.interruption` says it): on a ready screen nothing; while
+driving, that run (it is not stored); on the rating form, only that run's ratings (the run
+was stored before the form opened and stays stored, unrated). Every other completed run is
+already committed. ``injector(screen, context) -> [pygame events]`` scripts a session (tests,
+benchmarks, ``drive --script``): its events are posted to pygame's queue before each poll, so
+they take the same path as a real device's.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -34,9 +40,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
+from urllib.parse import quote
 
 import numpy as np
 
+from aerohandling.core.files import atomic_write
+from aerohandling.drivers.rollout import CHANNELS
 from aerohandling.evaluation.campaign import code_version
 from aerohandling.evaluation.metrics import METRICS, compute_metrics
 from aerohandling.evaluation.store import ResultStore, RunKey, RunResult
@@ -45,6 +54,7 @@ from .loop import Aborted, Episode, drive_episode
 from .session import SessionSpec, Trial, is_balanced, make_schedule
 
 CAPTION = "aerohandling drive"
+READY_MESSAGE = "Press Space, a wheel button or click to start\nEsc ends the session"
 DEFAULT_OUT = Path("results") / "default"
 Injector = Callable[[str, dict[str, Any]], list[Any]]
 
@@ -66,10 +76,18 @@ class DriveOptions:
     axis_torque: float = 6.0  # N m at full deflection (torque mode)
     key_torque: float = 2.5  # N m (torque mode)
     draw_hz: float = 50.0  # display refresh (the plant runs at its own rate)
+    draw: bool = True  # draw the driving view (False: a headless script, nobody watches)
     top_view: bool = True
     fov_deg: float = 55.0
     menu_hz: float = 30.0
     spin_s: float = 5e-4  # busy-wait before each release (0 with a simulated clock)
+    realtime: bool = True  # pace the loop at the env's rate; False: as fast as it runs (scripts)
+    devices: bool = True  # read real devices; False: only scripted events, and Esc / closing
+
+    def __post_init__(self) -> None:
+        from aerohandling.envs.viewer import check_size
+
+        check_size(self.size)
 
 
 @dataclass
@@ -83,6 +101,12 @@ class SessionResult:
     resumed: list[int] = field(default_factory=list)
     rated: list[int] = field(default_factory=list)
     interrupted: bool = False
+    # where the interruption came: "ready", "drive", "stored" (between the store write and
+    # the form), "rating" or "message" (the closing screen), the trial it came in and, while
+    # driving, how far into the run (s)
+    interrupted_on: str | None = None
+    interrupted_trial: int | None = None
+    interrupted_at: float | None = None
     episodes: dict[int, Episode] = field(default_factory=dict)
     store_path: Path | None = None
     balanced: bool = True
@@ -90,6 +114,45 @@ class SessionResult:
     @property
     def completed(self) -> int:
         return len(self.run_ids) + len(self.resumed)
+
+    @property
+    def unrated(self) -> list[int]:
+        """Trials driven and stored now whose rating form was not submitted."""
+        if not self.spec.rate:
+            return []
+        return [i for i in self.run_ids if i not in self.rated]
+
+    def interruption(self) -> str | None:
+        """What an interruption cost, in words (None when the session ran to its end)."""
+        if not self.interrupted:
+            return None
+        left = len(self.trials) - self.completed
+        resume = (
+            f"rerun the same command to drive the {left} run{'s' * (left != 1)} left"
+            if left
+            else "nothing is left to drive"
+        )
+        where = self.interrupted_on
+        if where == "message" or self.interrupted_trial is None:
+            return f"ended on the closing screen: every run is stored; {resume}"
+        t = self.trials[self.interrupted_trial]
+        run = f"run {t.index + 1} of {len(self.trials)} ({_shown(self.spec, t)})"
+        if where == "ready":
+            return f"ended on the ready screen of {run}: it was not started; {resume}"
+        if where == "stored":
+            return f"ended just after {run} was stored; {resume}"
+        if where == "rating":
+            return (
+                f"ended on the rating form of {run}: the run is stored, its ratings are not "
+                f"(it stays unrated); {resume}"
+            )
+        at = "" if self.interrupted_at is None else f" {self.interrupted_at:.1f} s into it"
+        return f"ended while driving {run}{at}: that run was discarded (not stored); {resume}"
+
+
+def _shown(spec: SessionSpec, t: Trial) -> str:
+    """What the driver sees of a trial: its label (the configuration only when not blind)."""
+    return f"Car {t.label}" if spec.blind else t.label
 
 
 def run_metrics(signals: dict[str, np.ndarray], fs: float) -> tuple[dict, dict[str, str]]:
@@ -146,7 +209,8 @@ class DriveApp:
         )
         self.joystick = None
         self.input = options.input
-        if self.input in ("auto", "joystick") and pygame.joystick.get_count() > options.joystick:
+        wanted = self.input in ("auto", "joystick") and options.devices
+        if wanted and pygame.joystick.get_count() > options.joystick:
             self.joystick = pygame.joystick.Joystick(options.joystick)
             self.joystick.init()
             self.input = "joystick"
@@ -176,6 +240,10 @@ class DriveApp:
                 self.pg.event.post(ev)
         self.pump()
         out, self._buffer = self._buffer, []
+        if not self.o.devices:  # a script's session: a person can only end it
+            from .controls import is_abort
+
+            out = [(e, s) for e, s in out if getattr(e, "scripted", False) or is_abort(e)]
         return out
 
     def axis_value(self) -> float | None:
@@ -192,14 +260,15 @@ class DriveApp:
 
     # -- screens ------------------------------------------------------------------------------
     def _menu_wait(self) -> None:
-        self.sleep(1.0 / self.o.menu_hz)
+        if self.o.realtime:
+            self.sleep(1.0 / self.o.menu_hz)
 
     def ready(self, env, info: dict[str, Any], hud, controls, context: dict[str, Any]) -> None:
         """Show the start of the run until the driver starts it; Aborted on Escape."""
         from .controls import is_abort, is_start
 
         pg = self.pg
-        hud.message = "Press Space, a wheel button or click to start   (Esc ends the session)"
+        hud.message = READY_MESSAGE
         while True:
             self.view.draw(self.screen, env.core, hud)
             pg.display.flip()
@@ -220,10 +289,10 @@ class DriveApp:
         from .controls import is_abort
         from .ratings import RatingForm
 
-        form = RatingForm(attributes, self.size)
+        form = RatingForm(attributes, self.size, title, self.painter)
         context = {**context, "form": form}
         while True:
-            form.draw(self.screen, self.painter, title)
+            form.draw(self.screen)
             self.pg.display.flip()
             for ev, _ in self.collect("rating", context):
                 if is_abort(ev):
@@ -234,14 +303,26 @@ class DriveApp:
 
     def message(self, lines: list[str], context: dict[str, Any], timeout: float = 3.0) -> None:
         """A closing message until a key, a click or ``timeout`` seconds."""
+        from aerohandling.envs.viewer import ui_scale
+
         from .controls import is_abort, is_start
 
+        p, (w, h) = self.painter, self.size
+        u = ui_scale(self.size)
+        placed, y = [], 0
+        for i, line in enumerate(lines):
+            size = round((32 if i == 0 else 24) * u)
+            for part in p.wrap(line, size, int(w - 80 * u)):
+                placed.append(p.place(part, (w / 2, y), size, anchor="midtop"))
+                y = placed[-1].rect.bottom + round(8 * u)
+        shift = round(h / 2 - y / 2)
+        for label in placed:
+            label.rect.move_ip(0, shift)
         t_end = self.clock() + timeout
         while self.clock() < t_end:
             self.screen.fill((32, 36, 44))
-            for i, line in enumerate(lines):
-                pos = (self.size[0] / 2, self.size[1] / 2 - 30 + 40 * i)
-                self.painter.text(self.screen, line, pos, 32 if i == 0 else 24, anchor="center")
+            for label in placed:
+                p.draw(self.screen, label)
             self.pg.display.flip()
             if any(is_start(e) or is_abort(e) for e, _ in self.collect("message", context)):
                 return
@@ -293,6 +374,32 @@ def _env(options: dict[str, Any]):
     return env
 
 
+def trace_digest(signals: dict[str, np.ndarray]) -> str:
+    """SHA-256 of a run's record: every channel of ``CHANNELS`` in order, as float64 bytes
+    (equal digests: bit-identical records)."""
+    h = hashlib.sha256()
+    for name in CHANNELS:
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(signals[name], dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def write_trace(
+    out_dir: Path, session: str, driver: str, seed: int, trial: int, signals: dict[str, np.ndarray]
+) -> dict[str, str]:
+    """Write a run's record (every channel, float64) atomically to
+    ``OUT/traces/drive/<session>/<kind>-<rater>_seed<S>_run<NNN>_<digest>.npz`` (the digest in the
+    name: a rerun under another code version never overwrites a stored run's trace); returns
+    ``extra.trace``: the file, relative to OUT, and :func:`trace_digest`."""
+    arrays = {c: np.asarray(signals[c], dtype=np.float64) for c in CHANNELS}
+    digest = trace_digest(arrays)
+    who = "-".join(quote(part, safe="") for part in driver.split(":", 1))  # human-alice
+    stem = f"{who}_seed{seed}_run{trial + 1:03d}_{digest[:12]}"
+    name = f"traces/drive/{quote(session, safe='')}/{stem}.npz"
+    atomic_write(out_dir / name, lambda fh: np.savez_compressed(fh, **arrays), binary=True)
+    return {"file": name, "sha256": digest}
+
+
 def session_env_options(spec: SessionSpec, configuration: str) -> dict[str, Any]:
     """The env options of a session run; a human's servo needs more rate than the models'
     1.5 rad/s, so angle_rate runs default to 2 pi rad/s per unit action."""
@@ -312,8 +419,13 @@ def run_session(
     clock: Callable[[], float] = time.perf_counter,
     sleep: Callable[[float], None] = time.sleep,
     log: Callable[[str], None] | None = None,
+    driver: str = "human",
+    extra: dict[str, Any] | None = None,
 ) -> SessionResult:
-    """Drive ``spec`` (see the module docstring) into ``out/results.sqlite``."""
+    """Drive ``spec`` (see the module docstring) into ``out/results.sqlite``; ``driver``: the
+    kind in the store's driver (``human``; ``script`` for a scripted session, so a person's
+    runs and a script's never resume each other) and ``extra.driver_type``; ``extra``: added
+    to every run's ``extra``."""
     from aerohandling.envs.viewer import Hud
     from aerohandling.vehicle import plant as pl
 
@@ -321,10 +433,11 @@ def run_session(
 
     if not rater or any(c.isspace() for c in rater):
         raise ValueError(f"rater must be a non-empty name without spaces, got {rater!r}")
+    kind = driver
     seed = spec.seed if seed is None else int(seed)
     trials = make_schedule(spec, seed)
     version = code_version()
-    driver = f"human:{rater}"
+    driver = f"{kind}:{rater}"
     out_dir = Path(out)
     result = SessionResult(spec, seed, trials, store_path=out_dir / "results.sqlite")
     result.balanced = is_balanced(trials)
@@ -335,6 +448,7 @@ def run_session(
 
     store = ResultStore(out_dir / "results.sqlite")
     app: DriveApp | None = None
+    stage: tuple[str, int | None] = ("ready", None)
     try:
         done = store.done_keys(spec.name)
         todo = [t for t in trials if key(t).as_tuple() not in done]
@@ -351,12 +465,14 @@ def run_session(
             obs, info = env.reset(seed=t.seed)
             controls = _controls(app, env)
             controls.reset(app.axis_value())
-            shown = f"Car {t.label}" if spec.blind else t.label
+            shown = _shown(spec, t)
             progress = f"run {t.index + 1} of {len(trials)}"
             hud = Hud(label=shown, progress=progress, duration=spec.duration,
                       speed_kmh=env.config.speed_kmh)  # fmt: skip
             ctx = {"trial": t.index, "label": t.label, "progress": progress, "app": app}
+            stage = ("ready", t.index)
             app.ready(env, info, hud, controls, ctx)
+            stage = ("drive", t.index)
             joystick = controls.o.input == "joystick"
             tol = env.config.lateral_tolerance
 
@@ -371,18 +487,22 @@ def run_session(
                 app.view.draw(app.screen, env.core, hud)
                 app.pg.display.flip()
 
-            def collect(k: int, info: dict[str, Any], ctx=ctx) -> list:
+            def collect(k: int, info: dict[str, Any], ctx=ctx, dt=dt) -> list:
                 # the script (tests, benchmarks) may read the state; the display never does
                 return app.collect(
-                    "drive", {**ctx, "step": k, "t": info["time"], "state": info["state"]}
+                    "drive",
+                    {**ctx, "step": k, "dt": dt, "t": info["time"], "state": info["state"]},
                 )
 
-            pacer = Pacer(dt, clock=clock, sleep=sleep, poll=app.pump, spin=options.spin_s)
+            pacer = Pacer(dt, clock=clock, sleep=sleep, poll=app.pump, spin=options.spin_s,
+                          paced=options.realtime)  # fmt: skip
             t0 = time.perf_counter()
-            ep = drive_episode(env, t.seed, spec.duration, controls, pacer, collect, draw,
-                               draw_every, spec.on_departure, start=(obs, info))  # fmt: skip
+            ep = drive_episode(env, t.seed, spec.duration, controls, pacer, collect,
+                               draw if options.draw else None, draw_every, spec.on_departure,
+                               start=(obs, info))  # fmt: skip
             metrics, failed = run_metrics(ep.rollout.signals, ep.rollout.fs)
-            extra: dict[str, Any] = {
+            trace = write_trace(out_dir, spec.name, driver, seed, t.index, ep.rollout.signals)
+            run_extra: dict[str, Any] = {
                 "session": spec.name,
                 "session_seed": seed,
                 "trial": t.index,
@@ -394,7 +514,7 @@ def run_session(
                 "rater": rater,
                 "input": controls.o.input,
                 "action_mode": env.config.action_mode,
-                "driver_type": "human",
+                "driver_type": kind,
                 "scenario_type": spec.scenario,
                 "duration": spec.duration,
                 "ended": ep.ended,
@@ -403,10 +523,13 @@ def run_session(
                 "timing": ep.timing.as_dict(),
                 "latency": ep.latency,
                 "candidates": {a: spec.candidate_metrics(a) for a in spec.attributes},
+                "paced": options.realtime,
+                "trace": trace,
                 **spec.file_sources(t.configuration),  # files: path, name, sha256
+                **(extra or {}),
             }
             if failed:
-                extra["metric_errors"] = failed
+                run_extra["metric_errors"] = failed
             run_id = store.write_run(
                 RunResult(
                     key(t),
@@ -414,25 +537,35 @@ def run_session(
                     ep.terminated,
                     ep.rollout.steps,
                     time.perf_counter() - t0,
-                    extra,
+                    run_extra,
                 )  # fmt: skip
             )
+            stage = ("stored", t.index)
             result.run_ids[t.index] = run_id
             result.episodes[t.index] = ep
             tm = ep.timing
+            if options.realtime:
+                pace = f"{tm.missed_deadlines} missed deadlines"
+            else:  # the deadlines mean nothing unpaced: say how fast it ran instead
+                speed = dt / tm.period_mean if tm.period_mean > 0 else float("inf")
+                pace = f"unpaced, {speed:.1f}x real time"
             say(
-                f"{progress} (Car {t.label}) stored: {ep.ended}, {tm.frames} steps, "
-                f"{tm.missed_deadlines} missed deadlines, frame p99 {1e3 * tm.work_p99:.2f} ms"
+                f"{progress} ({shown}) stored: {ep.ended}, {tm.frames} steps, {pace}, "
+                f"frame p99 {1e3 * tm.work_p99:.2f} ms"
             )
             if spec.rate:
+                stage = ("rating", t.index)
                 title = f"Rate {shown}  ({progress})"
                 ratings = app.rate(spec.attributes, title, ctx)
                 store.write_ratings(run_id, ratings, rater)
                 result.rated.append(t.index)
+        stage = ("message", None)
         done_line = "Your ratings are stored." if spec.rate else "The runs are stored."
-        app.message(["Session complete - thank you.", done_line], {})
-    except (Aborted, KeyboardInterrupt):
+        app.message(["Session complete - thank you.", done_line], {"app": app})
+    except (Aborted, KeyboardInterrupt) as err:
         result.interrupted = True
+        result.interrupted_on, result.interrupted_trial = stage
+        result.interrupted_at = getattr(err, "at", None) if stage[0] == "drive" else None
     finally:
         if app is not None:
             app.close()
