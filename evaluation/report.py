@@ -2,7 +2,7 @@
 
 Built from ``summary.json``, the per-seed metric values in the results store (for the paired
 plots), the traces of the first seed and the aero-moment spectra of every run
-(``traces/aero_psd/``); laid out by the shared templates (``aerohandling.core.report``).
+(``aero_psd/``); laid out by the shared templates (``aerohandling.core.report``).
 Only presentation happens here: every number comes from the summary, the store or the saved
 spectra (differences of means and averages over runs are formed for display only).
 """
@@ -45,7 +45,7 @@ RUN_COUNTS = {
 
 
 NO_PSD = (
-    "No per-run aero spectra in this results folder (traces/aero_psd/): runs stored before "
+    "No per-run aero spectra in this results folder (aero_psd/): runs stored before "
     "the spectra were kept have none; run the campaign into a new folder to get them."
 )
 
@@ -67,7 +67,7 @@ def _colours(spec: CampaignSpec) -> dict[str, str]:
 def _aero_psds(out_dir: Path) -> dict[tuple[str, str], list[dict[str, np.ndarray]]]:
     """(scenario, configuration) -> the spectra of every run (all drivers and seeds)."""
     out: dict[tuple[str, str], list[dict[str, np.ndarray]]] = {}
-    for p in sorted((out_dir / "traces" / "aero_psd").glob("*.npz")):
+    for p in sorted((out_dir / "aero_psd").glob("*.npz")):
         scenario, cfg, drv, seed = p.stem.split("__")
         with np.load(p) as z:
             d = {k: z[k] for k in z.files}

@@ -115,9 +115,9 @@ def _execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> Ru
 
 
 def aero_psd_path(out_dir: Path, key: RunKey) -> Path:
-    """``traces/aero_psd/<scenario>__<configuration>__<driver>__<seed>.npz``."""
+    """``aero_psd/<scenario>__<configuration>__<driver>__<seed>.npz``."""
     cfg = quote(key.configuration, safe="")
-    return out_dir / "traces" / "aero_psd" / f"{key.scenario}__{cfg}__{key.driver}__{key.seed}.npz"
+    return out_dir / "aero_psd" / f"{key.scenario}__{cfg}__{key.driver}__{key.seed}.npz"
 
 
 def run_campaign(

@@ -191,7 +191,7 @@ def test_evaluation_report(tmp_path):
     v = next(v for v in summary["verdicts"] if v["metric"] == "yaw_rate_rms")
     assert v["unit"] == "rad/s" and fmt_num(v["difference"], "+.3g", "rad/s") in text
     # the aero spectra: every run kept one, the report says how many it averaged
-    assert len(list((out / "traces" / "aero_psd").glob("*.npz"))) == 2 * 2 * 2
+    assert len(list((out / "aero_psd").glob("*.npz"))) == 2 * 2 * 2
     assert any("baseline: 2 runs (2 seeds, 1 driver)" in c for c in r.captions)
     # all metrics: baseline and VG side by side with the difference
     heads = [t for t in re.findall(r"<thead>(.*?)</thead>", html, re.S) if "mean [95 % CI]" in t]
@@ -215,7 +215,7 @@ def test_evaluation_report_flags_a_negative_reference_mean(tmp_path):
     r = check_page(html)
     text = " ".join(r.text)
     assert "improved *" in text and "reference mean is negative for yaw_response" in text
-    assert "No per-run aero spectra" in text  # no traces/aero_psd in this folder
+    assert "No per-run aero spectra" in text  # no aero_psd/ in this folder
 
 
 # -- paper ------------------------------------------------------------------------------------
