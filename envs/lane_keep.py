@@ -12,9 +12,19 @@ the same seed, bit for bit.
 **Action** (Box [-1, 1], shape (1,), float32): with ``action_mode='angle_rate'`` the
 steering-wheel rate, ``action * action_scale`` rad/s (default scale 1.5 rad/s); with
 ``'torque'`` the driver's steering-wheel torque, ``action * action_scale`` N m (default 8 N m).
-Actions outside [-1, 1] are clipped (as gymnasium's ClipAction); NaN or infinite actions
-raise ValueError. In the ``weave`` scenario the environment steers itself (ISO 13674-1 0.2 Hz
-sine of the steering-wheel angle, angle interface) and ignores the action.
+Accepted: anything numpy turns into a real array (float or integer dtype) of exactly the
+space's shape, (1,) here: ``np.array([0.3], np.float32)``, a float64 or int array, ``[0.3]``.
+Refused with ValueError naming ``action``, the expected shape and what was got: any other
+shape, a 0-d scalar or Python float included (wrap it, ``[a]``; gymnasium's ``Box.contains``
+refuses it too), and bool, complex, string, bytes, object (dicts, None, ragged lists) dtypes (a
+bool would be cast to full steering). NaN or infinite values raise ValueError; values outside
+[-1, 1] are clipped (as gymnasium's ClipAction). A refused action leaves the env untouched. In
+the ``weave`` scenario the environment steers itself (ISO 13674-1 0.2 Hz sine of the
+steering-wheel angle, angle interface) and ignores the action (still checked).
+
+**Seed**: ``reset(seed=...)`` takes None (a fresh seed from the env's generator) or an int in
+[0, 2**63) (Python or numpy integer; bool refused); anything else raises ValueError naming
+``seed``.
 
 **Observation** (float32, finite bounds; values are clipped to them)::
 
@@ -97,6 +107,58 @@ def _observe_reward(x, y, a, ahead, preview, speed, tol, term_tol, w, lo, hi, st
         t = (abs(yy) > term_tol) or (abs(r) > 1.5) or (abs(y[c, pl.O_BETA]) > 0.3) or not finite
         term[c] = t
         trunc[c] = (limit > 0) and (steps[c] >= limit) and not t
+
+
+_REAL_KINDS = "fiu"  # float, signed and unsigned int; not bool, complex, str, object
+SEED_LIMIT = 2**63  # seeds are stored as int64
+
+
+def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """``action`` as a finite real array of exactly ``shape``, else ValueError naming ``action``,
+    the expected shape and dtype and what was got (values are not clipped here)."""
+    if not (type(action) is np.ndarray and action.shape == shape and action.dtype.kind == "f"):
+        action = _convert_action(action, shape)
+    if not np.isfinite(action).all():
+        at = tuple(int(i) for i in np.argwhere(~np.isfinite(action))[0])
+        raise ValueError(
+            f"action must be finite, got {float(action[at])} at index {at} of the action of "
+            f"shape {shape}"
+        )
+    return action
+
+
+def _convert_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
+    allowed = f"action must be a real (float or int, not bool) array of shape {shape}"
+    try:
+        a = np.asarray(action)
+    except (TypeError, ValueError) as e:  # ragged lists, foreign tensors
+        raise ValueError(
+            f"{allowed}, got a {type(action).__name__} numpy cannot take ({e})"
+        ) from None
+    if a.shape == shape and a.dtype.kind in _REAL_KINDS:
+        return a
+    got = f"shape {a.shape} dtype {a.dtype}"
+    if type(action) is not np.ndarray:
+        got += f" (from {type(action).__name__})"
+    hint = "; wrap a scalar as [a]" if a.shape == () and a.dtype.kind in _REAL_KINDS else ""
+    raise ValueError(f"{allowed}, got {got}{hint}")
+
+
+def check_seed(seed: Any) -> int | None:
+    """``seed`` as an int in [0, 2**63) (None passes), else ValueError naming ``seed``."""
+    if isinstance(seed, np.ndarray) and seed.ndim == 0:
+        seed = seed.item()
+    if seed is None or seed_int(seed):
+        return seed if seed is None else int(seed)
+    raise ValueError(
+        f"seed must be None or an int in [0, 2**63) (bool refused), got {seed!r} "
+        f"({type(seed).__name__})"
+    )
+
+
+def seed_int(seed: Any, limit: int = SEED_LIMIT) -> bool:
+    """Whether ``seed`` is a Python or numpy int (not bool) in [0, limit)."""
+    return isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and 0 <= seed < limit
 
 
 def _child_seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
@@ -185,11 +247,9 @@ class LaneKeepCore:
 
     # -- step ---------------------------------------------------------------------------------
     def steer_input(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Physical steering input (rad/s or N m) and the clipped normalised action, (N,)."""
+        """Physical steering input (rad/s or N m) and the clipped normalised action, (N,);
+        ``action`` (N, 1), as :func:`check_action` passes it."""
         a = np.asarray(action, dtype=float).reshape(self.n, -1)[:, 0]
-        if not np.isfinite(a).all():
-            bad = int(np.flatnonzero(~np.isfinite(a))[0])
-            raise ValueError(f"action must be finite, got {a[bad]!r} (car {bad})")
         a = np.minimum(np.maximum(a, -1.0), 1.0)
         if self.cfg.scenario == "weave":
             w = 2 * np.pi * self.cfg.weave_frequency
@@ -283,6 +343,7 @@ class LaneKeepEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        seed = check_seed(seed)
         super().reset(seed=seed)
         if options:
             raise ValueError(
@@ -295,7 +356,7 @@ class LaneKeepEnv(gym.Env):
         return self.core.observe()[0], self.core.info(0, self.config.privileged_info, True)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        obs, rew, term, trunc = self.core.step(np.asarray(action, dtype=float).reshape(1, -1))
+        obs, rew, term, trunc = self.core.step(check_action(action, (1,)).reshape(1, 1))
         if self.render_mode is not None:
             self._record()
         info = self.core.info(0, self.config.privileged_info)

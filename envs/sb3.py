@@ -8,12 +8,15 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
+from .lane_keep import check_action
 from .vector import LaneKeepVectorEnv
 
 
 class SB3VecEnv(VecEnv):
     """``LaneKeepVectorEnv`` as an SB3 ``VecEnv`` (auto-reset, ``terminal_observation`` and
-    ``TimeLimit.truncated`` in the per-car infos, as SB3 expects)."""
+    ``TimeLimit.truncated`` in the per-car infos, as SB3 expects). Actions and seeds follow
+    ``LaneKeepVectorEnv``'s rules (actions (N, 1)) and are checked where they come in:
+    ``step_async`` and ``seed``."""
 
     def __init__(self, venv: LaneKeepVectorEnv) -> None:
         self.venv = venv
@@ -27,7 +30,7 @@ class SB3VecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
+        self._actions = check_action(actions, (self.num_envs, 1))
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         assert self._actions is not None, "step_async first"
@@ -42,6 +45,7 @@ class SB3VecEnv(VecEnv):
         return obs, rew.astype(np.float32), done, out
 
     def seed(self, seed: int | None = None) -> Sequence[None | int]:
+        self.venv.check_seed(seed)
         self._seed = seed
         return [None if seed is None else seed + i for i in range(self.num_envs)]
 

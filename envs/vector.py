@@ -21,11 +21,21 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from .config import make_config
-from .lane_keep import LaneKeepCore
+from .lane_keep import SEED_LIMIT, LaneKeepCore, check_action, seed_int
 
 
 class LaneKeepVectorEnv(VectorEnv):
-    """N lane-keeping cars in one plant batch (options as ``LaneKeepEnv``)."""
+    """N lane-keeping cars in one plant batch (options as ``LaneKeepEnv``).
+
+    **Action**: shape (N, 1), one row per car, with the single env's rules (real float or int
+    dtype, NaN/inf refused, values outside [-1, 1] clipped): shape (N,), (N, 2), (1,) or
+    (N - 1, 1) raise ValueError naming ``action``, the expected shape and what was got; a
+    refused action leaves every car untouched.
+
+    **Seed**: ``reset(seed=...)`` takes None, an int s in [0, 2**63 - N] (car i gets s + i) or a
+    sequence (list, tuple, 1-d integer array) of exactly N ints in [0, 2**63); bool is refused.
+    Anything else raises ValueError naming ``seed``.
+    """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
@@ -66,23 +76,48 @@ class LaneKeepVectorEnv(VectorEnv):
         """``seed``: an int (car i gets seed + i, like gymnasium's vector envs) or one per car."""
         if options:
             raise ValueError(f"reset takes no options (got {sorted(options)})")
-        if seed is None:
+        seeds = self.check_seed(seed)
+        if seeds is None:
             seeds = self._new_seeds(self.num_envs)
         elif np.ndim(seed) == 0:
-            seeds = int(seed) + np.arange(self.num_envs)
-            self._seed_rng = np.random.default_rng(int(seed))
+            self._seed_rng = np.random.default_rng(int(seeds[0]))
         else:
-            seeds = np.asarray(seed, dtype=np.int64)
-            if seeds.size != self.num_envs:
-                raise ValueError(f"got {seeds.size} seeds for {self.num_envs} cars")
             self._seed_rng = np.random.default_rng(seeds.tolist())
         self.core.reset_cars(np.arange(self.num_envs), seeds)
         return self.core.observe(), {"seed": seeds.copy()}
 
+    def check_seed(self, seed: Any) -> np.ndarray | None:
+        """The N car seeds (int64) ``reset(seed=seed)`` uses, None for None; ValueError naming
+        ``seed`` and what is allowed otherwise (see the class docstring)."""
+        n = self.num_envs
+        allowed = (
+            f"seed must be None, an int in [0, 2**63 - {n}] (car i gets seed + i) or a "
+            f"sequence of exactly {n} ints in [0, 2**63), one per car"
+        )
+        if isinstance(seed, np.ndarray) and seed.ndim == 0:
+            seed = seed.item()
+        if seed is None:
+            return None
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            if not seed_int(seed, SEED_LIMIT - n + 1):
+                raise ValueError(f"{allowed}, got {seed!r}")
+            return int(seed) + np.arange(n, dtype=np.int64)
+        if not (
+            isinstance(seed, (list, tuple, range))
+            or (isinstance(seed, np.ndarray) and seed.ndim == 1)
+        ):
+            raise ValueError(f"{allowed}, got {seed!r} ({type(seed).__name__})")
+        if len(seed) != n:
+            raise ValueError(f"{allowed}, got {len(seed)} seeds for {n} cars")
+        for i, s in enumerate(seed):
+            if not seed_int(s):
+                raise ValueError(f"{allowed}; seed[{i}] is {s!r} ({type(s).__name__})")
+        return np.array([int(s) for s in seed], dtype=np.int64)
+
     def step(
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        obs, rew, term, trunc = self.core.step(np.asarray(actions, dtype=float))
+        obs, rew, term, trunc = self.core.step(check_action(actions, (self.num_envs, 1)))
         infos: dict[str, Any] = {}
         done = term | trunc
         if done.any():
