@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import argparse
 import time
+import timeit
 
 import numpy as np
 
-from aerohandling.envs.lane_keep import LaneKeepEnv
+from aerohandling.envs.lane_keep import LaneKeepEnv, check_action
 
 
 class _Unchecked(LaneKeepEnv):
@@ -33,6 +34,20 @@ def _time(env: LaneKeepEnv, acts: list, steps: int) -> float:
     for k in range(steps):
         env.step(acts[k])
     return (time.perf_counter() - t0) / steps
+
+
+def _old_conversion(action):
+    a = np.asarray(action, dtype=float).reshape(1, -1)
+    if not np.isfinite(a).all():
+        raise ValueError("action must be finite")
+    return a
+
+
+def _check_alone(action, repeats: int, n: int = 20_000) -> tuple[float, float]:
+    out = []
+    for fn in (lambda: check_action(action, (1,)).reshape(1, 1), lambda: _old_conversion(action)):
+        out.append(np.median([timeit.timeit(fn, number=n) / n for _ in range(repeats)]) * 1e6)
+    return out[0], out[1]
 
 
 def main() -> None:
@@ -55,6 +70,8 @@ def main() -> None:
             f"{med['unchecked']:6.2f} us/step   ratio {med['checked'] / med['unchecked']:.3f}"
             f"   (median of {args.repeats} x {args.steps} steps)"
         )
+        new, old = _check_alone(acts[0], args.repeats)
+        print(f"{'':20s} the check alone {new:.2f} us, the old conversion {old:.2f} us")
 
 
 if __name__ == "__main__":

@@ -322,7 +322,13 @@ class LaneKeepCore:
 
 
 class LaneKeepEnv(gym.Env):
-    """Lane keeping at highway speed under aero disturbances (see the module docstring)."""
+    """Lane keeping at highway speed under aero disturbances (see the module docstring).
+
+    **Action**: shape (1,), real dtype (``[0.3]`` or any float/int array of that shape); other
+    shapes (0-d scalars included), bool, complex, str and object dtypes, NaN and inf raise
+    ValueError naming ``action``; values outside [-1, 1] are clipped. **Seed**: None or an int
+    in [0, 2**63), else ValueError naming ``seed``.
+    """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
