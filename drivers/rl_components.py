@@ -73,9 +73,8 @@ class ShapedReward(VecEnvWrapper):
         return self.venv.reset()
 
     def step_async(self, actions: np.ndarray) -> None:
-        a = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
-        self._actions = np.clip(a, -1.0, 1.0)
-        self.venv.step_async(actions)
+        self.venv.step_async(actions)  # checks the actions (shape, dtype) first
+        self._actions = np.clip(np.asarray(actions, dtype=float), -1.0, 1.0)
 
     def step_wait(self):
         obs, _, done, infos = self.venv.step_wait()
