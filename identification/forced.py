@@ -1188,7 +1188,8 @@ INPUT_LABEL = {"z": ("z/L", "[-]"), "theta": ("theta", "[rad]")}  # the model's 
 def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
     from aerohandling.core.report import figure, new_figure
 
-    from .stats import pooled_acf, pooled_psd
+    from .report import plot_residual_acf, plot_residual_ccf
+    from .stats import pooled_psd
 
     d = session.data
     figs: list[Figure] = []
@@ -1271,26 +1272,8 @@ def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
     fig = new_figure(10, 6.4)
     axes = fig.subplots(2, len(session.problems), squeeze=False)
     for pi, p in enumerate(session.problems):
-        for name, f_, dg, c in (
-            ("baseline", result.base[p.channel], result.base_diag[p.channel], "r"),
-            ("final", final[p.channel], result.final_diag[p.channel], "b"),
-        ):
-            ac = pooled_acf(f_.white, 25)
-            n = sum(w.size for w in f_.white)
-            axes[0][pi].plot(np.arange(1, 26) * ms_per, ac, c + "o-", ms=3, label=name)
-            axes[0][pi].axhline(2.576 / np.sqrt(n), color="k", ls=":")
-            axes[0][pi].axhline(-2.576 / np.sqrt(n), color="k", ls=":")
-            ccf = dg.arrays["ccf"]
-            axes[1][pi].plot(np.arange(-25, 26) * ms_per, ccf, c + "o-", ms=3, label=name)
-            axes[1][pi].axhline(dg.arrays["ccf_bound"], color="k", ls=":")
-            axes[1][pi].axhline(-dg.arrays["ccf_bound"], color="k", ls=":")
-        axes[0][pi].set_title(f"{p.channel}: whitened residual ACF (99 % bounds)", fontsize=10)
-        axes[1][pi].set_title(f"{p.channel}: residual-input CCF (Ljung's 99 % bounds)", fontsize=10)
-        axes[0][pi].set_xlabel("lag [ms]")
-        axes[1][pi].set_xlabel("lag [ms]")
-        axes[0][pi].set_ylabel("autocorrelation [-]")
-        axes[1][pi].set_ylabel("cross-correlation [-]")
-        axes[0][pi].legend(fontsize=7)
+        plot_residual_acf(axes[0][pi], p.channel, result, ms_per, "ms")
+        plot_residual_ccf(axes[1][pi], p.channel, result, ms_per, "ms", "input")
     figs.append((
         "Residual autocorrelation and residual-input cross-correlation",
         figure(fig, "Autocorrelation of the whitened residuals and cross-correlation of the "

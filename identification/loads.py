@@ -446,7 +446,7 @@ class LoadSession:
     def figures(self, result: LoopResult) -> list[Figure]:
         from aerohandling.core.report import figure, new_figure
 
-        from .stats import pooled_acf
+        from .report import plot_residual_acf
 
         figs: list[Figure] = []
         d = self.data
@@ -476,20 +476,7 @@ class LoadSession:
         fig = new_figure(10.5, 3.8)
         axes = fig.subplots(1, n_ch, squeeze=False)
         for k, p in enumerate(self.problems):
-            ax = axes[0][k]
-            for name, fit_, c in (
-                ("baseline", result.base[p.channel], "r"),
-                ("final", result.final[p.channel], "b"),
-            ):
-                ac = pooled_acf(fit_.white, 25)
-                n = sum(w.size for w in fit_.white)
-                ax.plot(np.arange(1, 26) * ms_per, ac, c + "o-", ms=3, label=name)
-                ax.axhline(2.576 / np.sqrt(n), color="k", ls=":")
-                ax.axhline(-2.576 / np.sqrt(n), color="k", ls=":")
-            ax.set_title(f"{p.channel}: whitened residual ACF (99 % bounds)", fontsize=10)
-            ax.set_xlabel("lag [ms]")
-            ax.set_ylabel("autocorrelation [-]")
-            ax.legend(fontsize=7)
+            plot_residual_acf(axes[0][k], p.channel, result, ms_per, "ms")
         figs.append((
             "Residual autocorrelation",
             figure(fig, "Autocorrelation of the whitened residuals against lag in ms, baseline "

@@ -25,6 +25,7 @@ from aerohandling.core.report import (
 
 from .core import ALPHA, DBIC_MAX, Attempt, ChannelFit, Diagnosis, LoopResult, Step
 from .protocols import Session
+from .stats import pooled_acf
 
 FORMAT = "aerohandling-identification/1"
 
@@ -45,6 +46,48 @@ def _r(x: Any) -> Any:
             return None
         return float(f"{v:.6g}")
     return x
+
+
+ACF_LAGS = 25  # lags of the residual-correlation figures, in samples
+
+
+def plot_residual_acf(
+    ax: Any, channel: str, result: LoopResult, lag_step: float, lag_unit: str
+) -> None:
+    """Whitened-residual autocorrelation of the baseline and final fit of ``channel`` at lags
+    1..:data:`ACF_LAGS`, with the 99 % white-noise bounds +-2.576 / sqrt(n).
+
+    ``lag_step``: one sample's lag in ``lag_unit`` (e.g. 1000 / fs for ms)."""
+    for name, fit, c in (
+        ("baseline", result.base[channel], "r"),
+        ("final", result.final[channel], "b"),
+    ):
+        n = sum(w.size for w in fit.white)
+        ax.plot(np.arange(1, ACF_LAGS + 1) * lag_step, pooled_acf(fit.white, ACF_LAGS), c + "o-",
+                ms=3, label=name)  # fmt: skip
+        ax.axhline(2.576 / np.sqrt(n), color="k", ls=":")
+        ax.axhline(-2.576 / np.sqrt(n), color="k", ls=":")
+    ax.set_title(f"{channel}: whitened residual ACF (99 % bounds)", fontsize=10)
+    ax.set_xlabel(f"lag [{lag_unit}]")
+    ax.set_ylabel("autocorrelation [-]")
+    ax.legend(fontsize=7)
+
+
+def plot_residual_ccf(
+    ax: Any, channel: str, result: LoopResult, lag_step: float, lag_unit: str, input_name: str
+) -> None:
+    """Residual-input cross-correlation of the baseline and final fit of ``channel`` (the
+    diagnosis' ``ccf`` array, lags -m..m) with Ljung's 99 % bounds (``ccf_bound``)."""
+    for name, dg, c in (("baseline", result.base_diag[channel], "r"),
+                        ("final", result.final_diag[channel], "b")):  # fmt: skip
+        cc = dg.arrays["ccf"]
+        m = (cc.size - 1) // 2
+        ax.plot(np.arange(-m, m + 1) * lag_step, cc, c + "o-", ms=3, label=name)
+        ax.axhline(dg.arrays["ccf_bound"], color="k", ls=":")
+        ax.axhline(-dg.arrays["ccf_bound"], color="k", ls=":")
+    ax.set_title(f"{channel}: residual-{input_name} CCF (Ljung's 99 % bounds)", fontsize=10)
+    ax.set_xlabel(f"lag [{lag_unit}]")
+    ax.set_ylabel("cross-correlation [-]")
 
 
 def model_name(base: str, fits: Mapping[str, ChannelFit]) -> str:

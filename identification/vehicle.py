@@ -762,7 +762,8 @@ UNITS = {"r": "rad/s", "ay": "m/s^2"}  # docs/data_formats.md §1, vehicle_test
 def _figures(session: VehicleSession, result: LoopResult) -> list[Figure]:
     from aerohandling.core.report import figure, new_figure
 
-    from .stats import pooled_acf, pooled_psd
+    from .report import plot_residual_acf, plot_residual_ccf
+    from .stats import pooled_psd
 
     d = session.data
     figs: list[Figure] = []
@@ -791,29 +792,8 @@ def _figures(session: VehicleSession, result: LoopResult) -> list[Figure]:
     fig = new_figure(10, 6.4)
     axes = fig.subplots(2, n_ch, squeeze=False)
     for k, p in enumerate(session.problems):
-        for name, f_, dg, c in (
-            ("baseline", result.base[p.channel], result.base_diag[p.channel], "r"),
-            ("final", result.final[p.channel], result.final_diag[p.channel], "b"),
-        ):
-            ac = pooled_acf(f_.white, 25)
-            n = sum(w.size for w in f_.white)
-            axes[0][k].plot(np.arange(1, 26) / d.fs, ac, c + "o-", ms=3, label=name)
-            axes[0][k].axhline(2.576 / np.sqrt(n), color="k", ls=":")
-            axes[0][k].axhline(-2.576 / np.sqrt(n), color="k", ls=":")
-            cc = dg.arrays["ccf"]
-            m = (cc.size - 1) // 2
-            axes[1][k].plot(np.arange(-m, m + 1) / d.fs, cc, c + "o-", ms=3, label=name)
-            axes[1][k].axhline(dg.arrays["ccf_bound"], color="k", ls=":")
-            axes[1][k].axhline(-dg.arrays["ccf_bound"], color="k", ls=":")
-        axes[0][k].set_title(f"{p.channel}: whitened residual ACF (99 % bounds)", fontsize=10)
-        axes[1][k].set_title(
-            f"{p.channel}: residual-steering CCF (Ljung's 99 % bounds)", fontsize=10
-        )
-        axes[0][k].set_xlabel("lag [s]")
-        axes[1][k].set_xlabel("lag [s]")
-        axes[0][k].set_ylabel("autocorrelation [-]")
-        axes[1][k].set_ylabel("cross-correlation [-]")
-        axes[0][k].legend(fontsize=7)
+        plot_residual_acf(axes[0][k], p.channel, result, 1.0 / d.fs, "s")
+        plot_residual_ccf(axes[1][k], p.channel, result, 1.0 / d.fs, "s", "steering")
     figs.append((
         "Residual autocorrelation and residual-input cross-correlation",
         figure(fig, "Autocorrelation of the whitened residuals and their cross-correlation "
