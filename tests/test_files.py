@@ -116,3 +116,37 @@ def test_the_new_file_has_the_usual_mode(tmp_path):
     finally:
         os.umask(old)
     assert stat.S_IMODE(p.stat().st_mode) == 0o640
+
+
+def _ro_tmpfs(path):
+    """A real read-only file system at ``path`` (root can write through chmod), or skip."""
+    import subprocess
+
+    path.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(path)],
+                       capture_output=True)  # fmt: skip
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a read-only tmpfs here: {r.stderr.decode().strip()}")
+    return path
+
+
+def test_check_writable_dir(tmp_path):
+    import subprocess
+
+    from aerohandling.core.files import OutputDirError, check_writable_dir
+
+    assert check_writable_dir(tmp_path) == tmp_path
+    assert check_writable_dir(tmp_path / "new" / "sub") == tmp_path / "new" / "sub"
+    assert not (tmp_path / "new").exists()  # not created
+    assert list(tmp_path.iterdir()) == []  # the probe is gone
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(OutputDirError, match=r"--out .*f is not a folder"):
+        check_writable_dir(tmp_path / "f")
+    with pytest.raises(OutputDirError, match=r"inside .*f, which is not a folder"):
+        check_writable_dir(tmp_path / "f" / "x", what="--out")
+    ro = _ro_tmpfs(tmp_path / "ro")
+    try:
+        with pytest.raises(OutputDirError, match=r"ro/a: cannot write in .*Read-only file system"):
+            check_writable_dir(ro / "a")
+    finally:
+        subprocess.run(["umount", str(ro)], check=True)

@@ -91,3 +91,40 @@ def atomic_write_text(path: str | Path, text: str, encoding: str = "utf-8") -> P
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically."""
     return atomic_write(path, lambda fh: fh.write(data), binary=True)
+
+
+class OutputDirError(ValueError):
+    """An output folder cannot be written (a file, a read-only file system, no permission)."""
+
+
+def check_writable_dir(path: str | Path, what: str = "--out") -> Path:
+    """``path`` as a ``Path`` if files can be created in it, else :class:`OutputDirError`.
+
+    Nothing is left behind: an existing folder is probed with a hidden file that is removed at
+    once; a folder that does not exist yet is not created, its nearest existing parent is
+    probed instead (the folder would be made there). A probe, not ``os.access``: root passes
+    permission bits, but not a read-only file system.
+    """
+    path = Path(path)
+    probe_in = path
+    while not probe_in.exists():
+        if probe_in.is_symlink():  # a dangling link: mkdir would fail on it
+            raise OutputDirError(f"{what} {path}: {probe_in} is a broken symbolic link")
+        parent = probe_in.parent
+        if parent == probe_in:
+            break
+        probe_in = parent
+    if not probe_in.is_dir():
+        where = "is" if probe_in == path else f"is inside {probe_in}, which is"
+        raise OutputDirError(f"{what} {path} {where} not a folder: name a folder")
+    try:
+        fd, tmp = _create_temp(probe_in / ".aerohandling-write-probe")
+    except OSError as err:
+        reason = err.strerror or type(err).__name__
+        raise OutputDirError(
+            f"{what} {path}: cannot write in {probe_in} ({reason}); choose a writable folder"
+        ) from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(tmp)
+    return path
