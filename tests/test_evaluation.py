@@ -193,6 +193,7 @@ def test_pool_backend_equals_inline(tmp_path):
     assert a["metrics"] == b["metrics"] and a["verdicts"] == b["verdicts"]
 
 
+@pytest.mark.slow  # Ray start-up; the pool backend's equality test is the reduced variant
 def test_ray_backend_on_a_local_instance(tmp_path):
     pytest.importorskip("ray")
     spec = _spec(seeds=2, scenarios={"straight": {"scenario": "straight", "duration": 4.0}})

@@ -331,7 +331,7 @@ CAL_BANDS_ST = [
 ]
 
 
-@pytest.mark.parametrize("pressures", [False, True])
+@pytest.mark.parametrize("pressures", [pytest.param(False, marks=pytest.mark.slow), True])
 def test_calibration_reproduces_the_measured_psd(tmp_path, pressures):
     truth = _truth()
     sc = fl.load_scale("full")

@@ -150,6 +150,7 @@ def _fig_count(html: str) -> int:
     return len(imgs)
 
 
+@pytest.mark.slow  # reduced variant: test_cli_qum_steps_in_json
 def test_cli_end_to_end_and_deterministic(tmp_path, capsys):
     if not EXAMPLE.exists():
         pytest.skip("example data missing")

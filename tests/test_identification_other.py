@@ -98,16 +98,25 @@ def test_load_series_resonance_fixed_in_hz():
 # ----------------------------------------------------------------------------- benchmark
 
 
-def test_reduced_detection_benchmark():
+@pytest.mark.parametrize(
+    "effects,nulls",
+    [
+        pytest.param(
+            ["added_mass", "drift", "sensor_resonance", "periodic_disturbance"], 6,
+            marks=pytest.mark.slow,
+        ),
+        (["added_mass"], 1),
+    ],
+)  # fmt: skip
+def test_reduced_detection_benchmark(effects, nulls):  # nulls: per noise colour
     """A reduced benchmark: large effects in coloured noise at one speed, and nulls. The full
     one (benchmarks/bench_identification.py) gives the rates of docs/identification.md."""
-    effects = ["added_mass", "drift", "sensor_resonance", "periodic_disturbance"]
     tl = trials(
         effects, sizes=("large",), noises=("coloured",), levels=(1.0,), speeds=((40.0,),), seed0=7
     )
     tl += trials(
         [None],
-        per_condition=6,
+        per_condition=nulls,
         noises=("white", "coloured"),
         levels=(1.0,),
         speeds=((40.0,),),

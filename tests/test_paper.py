@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from aerohandling.cli import main
 
 
+@pytest.mark.slow  # reduced variant: test_reports.py::test_paper_page_reduced_flag
 def test_paper_reduced_every_figure_claim(tmp_path, capsys):
     out = tmp_path / "paper"
     assert main(["paper", "--out", str(out), "--reduced", "--backend", "inline"]) == 0

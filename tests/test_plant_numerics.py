@@ -65,16 +65,18 @@ def test_same_inputs_bit_identical(vehicle):
     assert np.array_equal(runs[0], runs[1])
 
 
-def test_one_simulated_hour_stays_bounded(vehicle):
-    """One hour at 120 km/h, hands on (a proportional lane keeper), random aero and road."""
+@pytest.mark.parametrize("minutes", [pytest.param(60, marks=pytest.mark.slow), 6])
+def test_one_simulated_hour_stays_bounded(vehicle, minutes):
+    """One hour (reduced: 6 min) at 120 km/h, hands on (a proportional lane keeper), random
+    aero and road."""
     plant = VehiclePlant(vehicle, 1)
     road = RoadProfile("B", [3])
     rng = np.random.default_rng(3)
     u = plant.zero_input()
-    steps = 360_000
+    steps = minutes * 6000
     noise = rng.standard_normal((steps // 1000 + 1, 1000, 3))
     peak = np.zeros(pl.N_X)
-    yaw = np.empty(steps // 100)
+    yaw = np.empty(steps // 10)
     U = plant.speed
     for k in range(steps):
         x = plant.x[0]
@@ -86,15 +88,18 @@ def test_one_simulated_hour_stays_bounded(vehicle):
         if k % 10 == 0:
             u[0, pl.U_ZF0 : pl.U_ZR0 + 1] = road.heights(np.array([U * k * 0.01]), 2.62)[0]
         plant.step(u)
-        if k % 100 == 0:
+        if k % 10 == 0:
             np.maximum(peak, np.abs(plant.x[0]), out=peak)
-            yaw[k // 100] = plant.x[0, pl.R]
+            yaw[k // 10] = plant.x[0, pl.R]
     assert np.isfinite(plant.x).all()
     assert peak[pl.Y] < 1.0 and peak[pl.R] < 0.2 and peak[pl.PHI] < 0.05
     assert peak[pl.Z] < 0.05 and peak[pl.ZF] < 0.05
-    # stationary, not growing: yaw-rate rms of the last 10 min within 25 % of the first 10 min
-    first, last = yaw[:6000].std(), yaw[-6000:].std()
-    assert last == pytest.approx(first, rel=0.25)
+    # stationary, not growing: the yaw-rate rms of the last sixth within 25 % of the first
+    # sixth's (the hour: 0.0565 and 0.0612 rad/s measured); the slow lateral wander needs
+    # minutes to build up, so the reduced run's last minute is held to the hour's value
+    w = yaw.size // 6
+    first, last = yaw[100 : 100 + w].std(), yaw[-w:].std()
+    assert last == pytest.approx(first if minutes >= 60 else 0.0612, rel=0.25)
 
 
 def test_nan_and_inf_inputs_raise(vehicle):
@@ -164,10 +169,11 @@ def test_ride_section_of_vehicle_file():
     assert r.ride.unsprung_mass.value == 32.8
 
 
-def test_iso8608_profile_psd_and_rear_delay():
+@pytest.mark.parametrize("length", [pytest.param(10_000.0, marks=pytest.mark.slow), 3_000.0])
+def test_iso8608_profile_psd_and_rear_delay(length):
     road = RoadProfile("B", [11])
     ds = 0.1
-    s = np.arange(0.0, 10_000.0, ds)
+    s = np.arange(0.0, length, ds)
     h = np.empty((s.size, 2))
     for i, sj in enumerate(s):
         h[i] = road.heights(np.array([sj]), 2.62)[0]
