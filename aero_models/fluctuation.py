@@ -50,6 +50,7 @@ from aerohandling.core.config import (
     load_config,
     resolve_path,
 )
+from aerohandling.core.files import atomic_write_text
 
 CHANNELS = ("CY", "CMZ", "CMX", "Cp_L1", "Cp_R1")
 LOAD_CHANNELS = CHANNELS[:3]
@@ -144,8 +145,7 @@ class FluctuationConfig(Section):
         p = Path(path)
         data = self.model_dump(mode="json", exclude_none=True, exclude_defaults=True)
         data = {"name": self.name, **data}
-        p.write_text(yaml.safe_dump(data, sort_keys=False, allow_unicode=True), encoding="utf-8")
-        return p
+        return atomic_write_text(p, yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
 
 
 class BalanceMode(Section):
