@@ -28,20 +28,31 @@ entry point; a metric (``metrics:``, ``verdicts:``) may be ``module:function`` o
 ``aerohandling.metrics`` entry point. A stored run keeps the configuration as written; its
 ``extra`` JSON records each file's absolute path, ``name`` and SHA-256 and where a custom
 driver or metric came from, and a resume refuses runs made from a file that has changed.
+
+The whole campaign is checked when it is loaded, before any run and before ``--out`` is
+touched (:func:`check_campaign` adds what needs building drivers): labels are data, not
+paths (:data:`LABEL_RULE`); seeds are distinct ints in [0, 2**63) (the env's range),
+at most :data:`MAX_SEEDS` of them and :data:`MAX_RUNS` runs in all; every verdict's metric is
+computed for its scenario's type (and listed in ``metrics:`` when that is given).
 """
 
 from __future__ import annotations
 
 import itertools
 import json
+import re
 import subprocess
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
+from urllib.parse import quote
 
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
+    StrictFloat,
+    StrictInt,
     ValidationInfo,
     field_validator,
     model_validator,
@@ -58,8 +69,14 @@ from aerohandling.core.config import (
     shipped_file,
     validate_mapping,
 )
-from aerohandling.drivers.registry import BUILTIN_DRIVERS, driver_source, load_driver_type
+from aerohandling.drivers.registry import (
+    BUILTIN_DRIVERS,
+    build_driver,
+    driver_source,
+    load_driver_type,
+)
 from aerohandling.envs.config import CONFIGURATIONS, LaneKeepConfig, make_config
+from aerohandling.envs.lane_keep import SEED_LIMIT, seed_int
 from aerohandling.envs.scenarios import SCENARIOS
 from aerohandling.evaluation.metrics import (
     UnknownMetricError,
@@ -69,10 +86,36 @@ from aerohandling.evaluation.metrics import (
 from aerohandling.vehicle import load_vehicle
 
 from .store import KEY_FIELDS, ResultStore, RunKey
+from .traces import NAME_MAX, run_file_name
 
 ATTRIBUTES = ("straight_line_stability", "steering_effort", "yaw_response", "linearity")
 DRIVER_TYPES = BUILTIN_DRIVERS
 _FIXED_ENV = {"privileged_info", "configuration", "scenario"}
+#: most seeds of a campaign, and most runs (configurations x drivers x seeds x scenarios)
+MAX_SEEDS = 10_000
+MAX_RUNS = 100_000
+LABEL_MAX = 40
+_LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+#: campaign, driver and scenario labels end up in file names (traces/, aero_psd/)
+LABEL_RULE = (
+    f"letters, digits, '_', '.', '-', starting with a letter or digit, at most {LABEL_MAX} "
+    "characters, no '__' (it separates the parts of a trace file name)"
+)
+
+
+def check_label(value: str) -> str:
+    """``value`` if it is a safe label (:data:`LABEL_RULE`), else ValueError naming it."""
+    if not (_LABEL.fullmatch(value) and "__" not in value and len(value) <= LABEL_MAX):
+        raise ValueError(f"label {value!r} is not allowed: use {LABEL_RULE}")
+    return value
+
+
+Label = Annotated[str, AfterValidator(check_label)]
+
+
+def metric_kind(scenario_type: str) -> str:
+    """The metric scenario kind (MetricSpec.scenario) a run of ``scenario_type`` computes."""
+    return "weave" if scenario_type == "weave" else "any"
 
 
 class DriverSpec(BaseModel):
@@ -95,9 +138,16 @@ class ScenarioSpec(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     scenario: str
-    duration: float = Field(60.0, gt=0.0, le=3600.0)
+    duration: StrictFloat = Field(60.0, gt=0.0, le=3600.0)  # s
     env: dict[str, Any] = Field(default_factory=dict)
-    drivers: list[str] | None = None  # driver labels; None: all
+    drivers: list[str] | None = Field(None, min_length=1)  # driver labels; None: all
+
+    @field_validator("drivers")
+    @classmethod
+    def _distinct(cls, v: list[str] | None) -> list[str] | None:
+        if v is not None and len(set(v)) != len(v):
+            raise ValueError(f"driver labels must be distinct, got {v}")
+        return v
 
     @field_validator("scenario")
     @classmethod
@@ -130,21 +180,54 @@ class CampaignSpec(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    name: str
+    name: Label
     description: str = ""
     # folder that relative configuration and vehicle paths are taken from; load_campaign sets
     # the campaign file's folder; None: the working directory
     base_dir: str | None = None
     reference: str = "baseline"
-    configurations: list[str]
-    drivers: dict[str, DriverSpec]
+    configurations: list[str] = Field(min_length=1)
+    drivers: dict[Label, DriverSpec] = Field(min_length=1)
+    # a count (seeds 0..n-1) or the seeds themselves; checked by _seeds
     seeds: int | list[int] = 10
     env: dict[str, Any] = Field(default_factory=dict)
-    scenarios: dict[str, ScenarioSpec]
+    scenarios: dict[Label, ScenarioSpec] = Field(min_length=1)
     verdicts: dict[str, VerdictSpec] = Field(default_factory=dict)
-    metrics: list[str] | None = None  # None: every metric the scenario supports
-    bootstrap: int = Field(2000, ge=100, le=100_000)
-    confidence: float = Field(0.95, gt=0.5, lt=1.0)
+    # None: every metric the scenario supports
+    metrics: list[str] | None = Field(None, min_length=1)
+    bootstrap: StrictInt = Field(2000, ge=100, le=100_000)
+    confidence: StrictFloat = Field(0.95, gt=0.5, lt=1.0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _seeds(cls, data: Any) -> Any:
+        # by hand, not int | list[int]: a union's errors name neither the seed nor its index,
+        # an int would accept True (1 seed), and a field error would print the whole list
+        if not isinstance(data, dict) or "seeds" not in data:
+            return data
+        v = data["seeds"]
+        rng = f"an int in [0, 2**{SEED_LIMIT.bit_length() - 1}) (the env's seed range)"
+        if isinstance(v, bool) or not isinstance(v, (int, list)):
+            raise ValueError(
+                f"seeds must be a count (an int 1..{MAX_SEEDS}) or a list of seeds (each {rng})"
+                f", got {type(v).__name__} {v!r}"
+            )
+        if isinstance(v, int):
+            if not 1 <= v <= MAX_SEEDS:
+                raise ValueError(f"seeds: a count of {v} seeds; allowed 1..{MAX_SEEDS}")
+            return data
+        if not 1 <= len(v) <= MAX_SEEDS:
+            raise ValueError(f"seeds: a list of {len(v)} seeds; allowed 1..{MAX_SEEDS} seeds")
+        first: dict[int, int] = {}
+        for i, seed in enumerate(v):
+            if not seed_int(seed):
+                raise ValueError(f"seeds[{i}] = {seed!r}: a seed is {rng}; bool refused")
+            if seed in first:
+                raise ValueError(
+                    f"seeds[{i}] = {seed} repeats seeds[{first[seed]}]: seeds must be distinct"
+                )
+            first[seed] = i
+        return data
 
     @field_validator("configurations")
     @classmethod
@@ -155,6 +238,8 @@ class CampaignSpec(BaseModel):
     @classmethod
     def _metrics(cls, v: list[str] | None) -> list[str] | None:
         if v is not None:
+            if len(set(v)) != len(v):
+                raise ValueError(f"metrics must be distinct, got {v}")
             bad = []
             for m in v:
                 try:
@@ -196,18 +281,84 @@ class CampaignSpec(BaseModel):
                 make_config(**self._env(label, self.reference))
             except ValueError as err:
                 raise ValueError(f"scenarios.{label}: {err}") from None
+        if self.metrics is None:  # every registered metric runs: a broken plugin fails here
+            for m in registered_metric_names():
+                get_metric(m)
+        for label, sc in self.scenarios.items():
+            if not self.metric_names(label):
+                kind = metric_kind(sc.scenario)
+                raise ValueError(
+                    f"scenarios.{label}: none of metrics {self.metrics} is computed for a "
+                    f"{sc.scenario!r} scenario: add one of {_names_of_kind(kind)}"
+                )
+        self._check_verdicts()
+        n_runs = sum(
+            len(self.configurations) * len(sc.drivers or self.drivers) * self.n_seeds
+            for sc in self.scenarios.values()
+        )
+        if n_runs > MAX_RUNS:
+            raise ValueError(
+                f"the campaign has {n_runs} runs (configurations x drivers x seeds x "
+                f"scenarios); allowed at most {MAX_RUNS}: split it or use fewer seeds"
+            )
+        self._check_file_names()
+        return self
+
+    def _check_verdicts(self) -> None:
+        """Every declared verdict can be decided: its scenario exists and runs a driver, its
+        metric is computed there, and there is a configuration to compare."""
+        if self.verdicts and len(self.configurations) < 2:
+            raise ValueError(
+                f"verdicts {sorted(self.verdicts)} need a configuration besides the reference "
+                f"{self.reference!r}: configurations lists only {self.configurations}"
+            )
         for attr, vs in self.verdicts.items():
             if vs.scenario not in self.scenarios:
                 raise ValueError(
                     f"verdicts.{attr}.scenario: unknown scenario {vs.scenario!r}: allowed "
                     f"{sorted(self.scenarios)}"
                 )
-        if isinstance(self.seeds, int) and self.seeds < 1:
-            raise ValueError("seeds must be >= 1")
-        if self.metrics is None:  # every registered metric runs: a broken plugin fails here
-            for m in registered_metric_names():
-                get_metric(m)
-        return self
+            sc = self.scenarios[vs.scenario]
+            kind = metric_kind(sc.scenario)
+            if get_metric(vs.metric).scenario != kind:
+                runs_on = "weave" if kind == "any" else "every scenario type but weave"
+                raise ValueError(
+                    f"verdicts.{attr}.metric: {vs.metric!r} is computed for {runs_on}, not for "
+                    f"scenario {vs.scenario!r} (type {sc.scenario}): allowed "
+                    f"{_names_of_kind(kind, decisive=True)}"
+                )
+            if self.metrics is not None and vs.metric not in self.metrics:
+                raise ValueError(
+                    f"verdicts.{attr}.metric: {vs.metric!r} is not in metrics: {self.metrics}; "
+                    "add it there (or remove metrics: to compute every metric)"
+                )
+
+    def _check_file_names(self) -> None:
+        """Every run's trace file name fits the file system (a long configuration path)."""
+        seed = max(self.seed_list) if isinstance(self.seeds, list) else self.seeds - 1
+        for cfg in self.configurations:
+            for label, sc in self.scenarios.items():
+                for drv in sc.drivers or self.drivers:
+                    name = run_file_name(RunKey(self.name, cfg, drv, label, seed, ""))
+                    if len(name.encode()) > NAME_MAX:
+                        raise ValueError(
+                            f"configuration {cfg!r}: its trace file name {name!r} is longer "
+                            f"than {NAME_MAX} bytes; give the configuration a shorter path "
+                            "(relative to the campaign file)"
+                        )
+
+    @property
+    def n_seeds(self) -> int:
+        return self.seeds if isinstance(self.seeds, int) else len(self.seeds)
+
+    def metric_names(self, scenario_label: str) -> list[str]:
+        """The metrics a run of ``scenario_label`` computes: the campaign's ``metrics``
+        (default: every registered one, entry points included) of the scenario's kind, plus
+        the metrics its verdicts name."""
+        kind = metric_kind(self.scenarios[scenario_label].scenario)
+        listed = registered_metric_names() if self.metrics is None else list(self.metrics)
+        listed += [v.metric for v in self.verdicts.values() if v.scenario == scenario_label]
+        return [n for n in dict.fromkeys(listed) if get_metric(n).scenario == kind]
 
     @property
     def seed_list(self) -> list[int]:
@@ -261,6 +412,16 @@ class CampaignSpec(BaseModel):
         return file_sources(configuration, vehicle, self.base_dir)
 
 
+def _names_of_kind(kind: str, decisive: bool = False) -> list[str]:
+    """Registered metrics of a scenario kind (``decisive``: those with a better direction)."""
+    out = []
+    for n in registered_metric_names():
+        spec = get_metric(n)
+        if spec.scenario == kind and (not decisive or spec.lower_is_better is not None):
+            out.append(n)
+    return out
+
+
 def file_sources(
     configuration: str, vehicle: object = None, base_dir: str | Path | None = None
 ) -> dict[str, Any]:
@@ -293,6 +454,12 @@ def check_configurations(values: list[str], base_dir: str | None = None) -> list
         )
     if len(set(values)) != len(values):
         raise ValueError("configurations must be distinct")
+    for v in values:  # a file's path is part of the trace file names (percent-encoded)
+        if "\0" in v or "__" in quote(v, safe=""):
+            raise ValueError(
+                f"configuration file {v!r}: a path with NUL or '__' cannot name trace files "
+                "('__' separates their parts); rename the file or its folder"
+            )
     files: dict[Path, str] = {}
     for v in values:
         if v in CONFIGURATIONS:
@@ -303,6 +470,21 @@ def check_configurations(values: list[str], base_dir: str | None = None) -> list
             raise ValueError(f"configurations {files[path]!r} and {v!r} are the same file {path}")
         files[path] = v
     return values
+
+
+def check_campaign(spec: CampaignSpec, source: str | None = None) -> None:
+    """What loading cannot check without building things: each driver is built once
+    (options, profile, policy file), so a bad one is refused before any run or write.
+    ConfigError naming ``source`` (the campaign file) and ``drivers.<label>``; an error of
+    the driver's own code propagates."""
+    where = source or f"campaign {spec.name!r}"
+    for label, d in spec.drivers.items():
+        try:
+            build_driver(d.type, d.profile, d.path, d.options, name=label)
+        except (ValueError, TypeError, OSError) as err:
+            raise ConfigError(
+                f"{where}: drivers.{label} (type {d.type!r}) cannot be built: {err}"
+            ) from None
 
 
 def check_stored_files(spec: CampaignSpec, store: ResultStore, code_version: str) -> None:
@@ -407,7 +589,12 @@ __all__ = [
     "DriverSpec",
     "ScenarioSpec",
     "VerdictSpec",
+    "LABEL_RULE",
+    "MAX_RUNS",
+    "MAX_SEEDS",
+    "check_campaign",
     "check_configurations",
+    "check_label",
     "check_stored_files",
     "code_version",
     "file_sources",

@@ -7,15 +7,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from aerohandling.core.files import atomic_write_text
+from aerohandling.core.files import atomic_write_text, check_writable_dir
 from aerohandling.core.progress import progress_bar
 
-from .campaign import CampaignSpec, code_version, load_campaign
+from .campaign import CampaignSpec, check_campaign, code_version, load_campaign
 from .report import render_report
-from .runner import run_campaign
+from .runner import BACKENDS, run_campaign
 from .stats import claim_drivers, summarise, summary_json
-from .store import ResultStore
-from .traces import SERIES
+from .store import ResultStore, StoreError, out_dir_lock
+from .traces import SERIES, out_path
 
 DEFAULT_OUT = Path("results") / "default"
 #: ``--export`` formats of the metric table
@@ -42,17 +42,43 @@ def evaluate(
     (default ``default``); ``progress``: bars on stderr over the runs, then over statistics,
     exports and report (:func:`aerohandling.core.progress.progress_bar`); ``series``: which
     runs keep their time series in ``out/traces`` (``all``, ``first`` seed, ``none``; see
-    :mod:`aerohandling.evaluation.traces`)."""
-    spec = campaign if isinstance(campaign, CampaignSpec) else load_campaign(campaign)
+    :mod:`aerohandling.evaluation.traces`).
+
+    Everything is checked before ``out`` is touched: the campaign whole (its drivers built
+    once), the options, and that ``out`` is (or can be made) a writable folder. ``out`` then
+    holds ``out/.lock`` while this runs: a second process on the same folder is refused
+    (StoreError naming the holder's pid). A full disk or an unwritable file while running
+    raises StoreError naming the file; the runs stored before stay, and the same call
+    resumes them."""
+    if isinstance(campaign, CampaignSpec):
+        spec, source = campaign, None
+    else:
+        spec, source = load_campaign(campaign), str(campaign or "default")
     if series not in SERIES:
         raise ValueError(f"unknown --export-series {series!r}: allowed {list(SERIES)}")
     bad = [f for f in exports if f not in EXPORTS]
     if bad:
         raise ValueError(f"unknown export format {bad[0]!r}: allowed {list(EXPORTS)}")
-    out_dir = Path(out)
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}: allowed {list(BACKENDS)}")
+    check_campaign(spec, source)
+    out_dir = check_writable_dir(out, "--out")
     t0 = time.perf_counter()
     version = code_version()
-    with ResultStore(out_dir / "results.sqlite") as store:
+    with out_dir_lock(out_dir):
+        try:
+            return _evaluate(spec, out_dir, t0, version, backend, workers, ray_address,
+                             progress, exports, series)  # fmt: skip
+        except OSError as err:  # writing an output: a full disk, a file turned read-only
+            raise StoreError(
+                f"{err.filename or out_dir}: cannot write ({err.strerror or err}); the runs "
+                "stored before are kept: fix it and rerun the same command to resume"
+            ) from None
+
+
+def _evaluate(spec, out_dir, t0, version, backend, workers, ray_address, progress, exports,
+              series) -> dict[str, Any]:  # fmt: skip
+    with ResultStore(out_path(out_dir, "results.sqlite")) as store:
         counts = run_campaign(
             spec,
             store,
@@ -72,23 +98,24 @@ def evaluate(
         for fmt in exports:
             bar.set_postfix_str(fmt, refresh=True)
             if fmt == "csv":
-                store.export_csv(out_dir / "metrics.csv", spec.name)
+                store.export_csv(out_path(out_dir, "metrics.csv"), spec.name)
             else:
-                store.export_parquet(out_dir / "metrics.parquet", spec.name)
+                store.export_parquet(out_path(out_dir, "metrics.parquet"), spec.name)
             bar.update()
     bar.set_postfix_str("report", refresh=True)
     wall = time.perf_counter() - t0  # runs, statistics and exports (the report follows)
     summary["run_counts"] = counts
     summary["wall_s"] = wall
     summary["code_version"] = version
-    atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=1, sort_keys=False))
+    summary_text = json.dumps(summary, indent=1, sort_keys=False)
+    atomic_write_text(out_path(out_dir, "summary.json"), summary_text)
     info = {
         "code version": version,
         "backend": backend,
         "runs": counts,
         "wall time s": f"{wall:.1f}",
     }
-    atomic_write_text(out_dir / "report.html", render_report(spec, summary, out_dir, info))
+    atomic_write_text(out_path(out_dir, "report.html"), render_report(spec, summary, out_dir, info))
     bar.update()
     bar.close()
     return summary

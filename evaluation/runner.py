@@ -4,10 +4,15 @@ Backends: ``inline`` (this process), ``pool`` (a local process pool, nothing to 
 ``ray`` (a Ray cluster at ``address``, or a local Ray it starts). Each run is seeded and
 independent, so every backend gives bit-identical metrics. Finished runs go to the store as
 they arrive; runs already in the store are skipped (resume).
+
+A run's files (time series, aero spectra) are written before its row commits, so a kill
+never leaves a stored run without them; a resume runs again the stored runs whose files are
+missing (an older version, a deleted file) and writes only the files.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import time
 from collections.abc import Callable
@@ -16,7 +21,6 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
-from urllib.parse import quote
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -29,12 +33,11 @@ from aerohandling.evaluation.metrics import (
     compute_metrics,
     get_metric,
     metric_source,
-    registered_metric_names,
 )
 
 from .campaign import CampaignSpec, check_stored_files
-from .store import ResultStore, RunKey, RunResult
-from .traces import TRACE_CHANNELS, keeps_series, save_trace
+from .store import KEY_FIELDS, ResultStore, RunKey, RunResult, StoreError
+from .traces import TRACE_CHANNELS, keeps_series, out_path, run_file_name, save_trace, trace_path
 
 BACKENDS = ("inline", "pool", "ray")
 AERO_PSD_CHANNELS = ("M_z_aero", "M_x_aero")
@@ -66,13 +69,8 @@ def aero_psd(signals: dict[str, np.ndarray], fs: float) -> dict[str, np.ndarray]
 
 
 def metric_names_for(spec: CampaignSpec, scenario_label: str) -> list[str]:
-    """The metrics a run of ``scenario_label`` computes: the campaign's ``metrics`` (default:
-    every registered one, entry points included) of the scenario's kind, plus the metrics its
-    verdicts name."""
-    kind = "weave" if spec.scenarios[scenario_label].scenario == "weave" else "any"
-    listed = registered_metric_names() if spec.metrics is None else list(spec.metrics)
-    listed += [v.metric for v in spec.verdicts.values() if v.scenario == scenario_label]
-    return [n for n in dict.fromkeys(listed) if get_metric(n).scenario == kind]
+    """The metrics a run of ``scenario_label`` computes (:meth:`CampaignSpec.metric_names`)."""
+    return spec.metric_names(scenario_label)
 
 
 def execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> RunOutput:
@@ -100,7 +98,9 @@ def _execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> Ru
         except ValueError as err:  # e.g. a record too short for the method: NaN, not a crash
             value, failed[name] = float("nan"), str(err)
         metrics[name] = (value, get_metric(name).unit)
-    extra: dict[str, Any] = {"driver_type": d.type, "scenario_type": sc.scenario}
+    # "trace": whether the run writes its time series (a resume regenerates a missing one)
+    extra: dict[str, Any] = {"driver_type": d.type, "scenario_type": sc.scenario,
+                             "trace": bool(keep_trace)}  # fmt: skip
     extra.update(spec.run_sources(key))  # files and plugins: path, name, sha256 / target
     sources = {n: src for n in metrics if (src := metric_source(n))}
     if sources:
@@ -116,8 +116,47 @@ def _execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> Ru
 
 def aero_psd_path(out_dir: Path, key: RunKey) -> Path:
     """``aero_psd/<scenario>__<configuration>__<driver>__<seed>.npz``."""
-    cfg = quote(key.configuration, safe="")
-    return out_dir / "aero_psd" / f"{key.scenario}__{cfg}__{key.driver}__{key.seed}.npz"
+    return out_path(out_dir, "aero_psd", run_file_name(key, seed_prefix=""))
+
+
+def _write_files(out_dir: Path, out: RunOutput) -> None:
+    """The run's time series and aero spectra; StoreError naming the file when the disk is
+    full or the folder cannot be written (nothing of the run is stored then)."""
+    key = out.result.key
+    try:
+        if out.trace is not None:
+            save_trace(out_dir, key, out.trace)
+        if out.aero_psd is not None:
+            psd = out.aero_psd
+            atomic_write(aero_psd_path(out_dir, key), lambda fh: np.savez(fh, **psd), binary=True)
+    except OSError as err:
+        where = err.filename or out_dir
+        raise StoreError(
+            f"{where}: cannot write the files of run {key.as_tuple()} "
+            f"({err.strerror or err}); the runs stored before are kept: fix it and rerun the "
+            "same command to resume"
+        ) from None
+
+
+def missing_files(
+    spec: CampaignSpec, store: ResultStore, out_dir: Path, code_version: str, series: str
+) -> dict[tuple, tuple[RunKey, bool]]:
+    """Stored runs of ``spec`` whose files are gone: key tuple -> (key, whether the trace is
+    missing). A run's trace is expected when its row says it wrote one (older rows: when
+    ``series`` would keep it now); its aero spectra always."""
+    keys = {k.as_tuple(): k for k in spec.runs(code_version)}
+    first_seed = spec.seed_list[0]
+    out: dict[tuple, tuple[RunKey, bool]] = {}
+    for row in store.runs(spec.name):
+        key = keys.get(tuple(row[f] for f in KEY_FIELDS))
+        if key is None or row["status"] != "done":
+            continue
+        wrote = json.loads(row["extra"] or "{}").get("trace")
+        want_trace = keeps_series(series, key, first_seed) if wrote is None else bool(wrote)
+        no_trace = want_trace and not trace_path(out_dir, key).is_file()
+        if no_trace or not aero_psd_path(out_dir, key).is_file():
+            out[key.as_tuple()] = (key, no_trace)
+    return out
 
 
 def run_campaign(
@@ -141,17 +180,21 @@ def run_campaign(
     todo = [k for k in keys if k.as_tuple() not in done]
     first_seed = spec.seed_list[0]
     jobs = [(k, keeps_series(series, k, first_seed)) for k in todo]
+    regen = missing_files(spec, store, out_dir, code_version, series)
+    jobs += [(k, no_trace) for k, no_trace in regen.values()]
     data = spec.model_dump()
-    counts = {"total": len(keys), "skipped": len(keys) - len(todo), "ran": 0, "terminated": 0}
-    bar = progress(len(todo), counts["skipped"]) if progress else None
+    counts = {"total": len(keys), "skipped": len(keys) - len(todo), "ran": 0, "terminated": 0,
+              "regenerated": 0}  # fmt: skip
+    bar = progress(len(jobs), counts["skipped"]) if progress else None
 
     def finish(out: RunOutput) -> None:
+        _write_files(out_dir, out)  # before the row: a kill after the commit loses nothing
+        if out.result.key.as_tuple() in regen:  # stored already: only its files were missing
+            counts["regenerated"] += 1
+            if bar is not None:
+                bar.update(1)
+            return
         store.write_run(out.result)
-        if out.trace is not None:
-            save_trace(out_dir, out.result.key, out.trace)
-        if out.aero_psd is not None:
-            k, psd = out.result.key, out.aero_psd
-            atomic_write(aero_psd_path(out_dir, k), lambda fh: np.savez(fh, **psd), binary=True)
         counts["ran"] += 1
         counts["terminated"] += int(out.result.terminated)
         if bar is not None:
@@ -176,10 +219,15 @@ def _run_pool(data, jobs, finish, workers: int | None) -> None:
     # spawn: numba threads and torch do not survive fork reliably
     with ProcessPoolExecutor(max_workers=n, mp_context=get_context("spawn")) as ex:
         pending = {ex.submit(execute_run, data, k, keep) for k, keep in jobs}
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for f in finished:
-                finish(f.result())
+        try:
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    finish(f.result())
+        except BaseException:  # a full disk, Ctrl-C: do not wait for the queued runs
+            for f in pending:
+                f.cancel()
+            raise
 
 
 def _run_ray(data, jobs, finish, workers: int | None, address: str | None) -> None:

@@ -9,7 +9,8 @@
 - A verdict per attribute from the metric declared for it before the run: ``unchanged``
   whenever the CI contains zero; otherwise ``improved`` or ``worse`` by the metric's
   direction. Identical configurations give a zero change in every resample, hence
-  ``unchanged`` on every attribute.
+  ``unchanged`` on every attribute. A declared verdict that has no seed with finite values
+  of both configurations is ``inconclusive`` with its ``reason``, never left out.
 
 Resampling uses a fixed seed, so the same store gives the same numbers.
 """
@@ -65,6 +66,7 @@ class Verdict:
     mean: float = float("nan")
     difference: float = float("nan")
     difference_ci95: tuple[float, float] = (float("nan"), float("nan"))
+    reason: str = ""  # why an 'inconclusive' verdict could not be decided
 
 
 def _rng() -> np.random.Generator:
@@ -172,11 +174,14 @@ def summarise(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
                 ref = table.get((spec.reference, drv, vs.scenario, vs.metric), {})
                 cur = table.get((cfg, drv, vs.scenario, vs.metric), {})
                 seeds = sorted(set(ref) & set(cur))
-                if not seeds:
-                    continue
                 x, y = np.array([ref[s] for s in seeds]), np.array([cur[s] for s in seeds])
-                change, lo, hi = paired_relative_change(x, y, spec.bootstrap, spec.confidence)
                 ok = np.isfinite(x) & np.isfinite(y)
+                if not ok.any():  # declared, so reported: never silently dropped
+                    verdicts.append(
+                        _inconclusive(attr, cfg, spec.reference, drv, vs, len(seeds), ref, cur)
+                    )
+                    continue
+                change, lo, hi = paired_relative_change(x, y, spec.bootstrap, spec.confidence)
                 diff, dlo, dhi = mean_ci(y[ok] - x[ok], spec.bootstrap, spec.confidence)
                 verdicts.append(
                     Verdict(
@@ -205,6 +210,22 @@ def summarise(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
                 row[v.driver] = v.verdict
         claims.append(row)
     return {"metrics": summaries, "verdicts": verdicts, "claims": claims}
+
+
+def _inconclusive(attr, cfg, reference, drv, vs, n_pairs, ref, cur) -> Verdict:
+    if not ref or not cur:
+        which = " and ".join(c for c, t in ((reference, ref), (cfg, cur)) if not t)
+        reason = f"no stored value of {vs.metric} for {which} ({drv}, {vs.scenario})"
+    elif not n_pairs:
+        reason = f"no seed run with both {reference} and {cfg} ({drv}, {vs.scenario})"
+    else:
+        reason = (
+            f"{vs.metric} is not finite on any of the {n_pairs} paired seeds (see the runs' "
+            "metric_errors in the store)"
+        )
+    nan2 = (float("nan"), float("nan"))
+    return Verdict(attr, cfg, reference, drv, "inconclusive", vs.metric, float("nan"), nan2,
+                   vs.scenario, 0, get_metric(vs.metric).unit, reason=reason)  # fmt: skip
 
 
 def claim_drivers(claims: list[dict[str, Any]]) -> list[str]:

@@ -5,13 +5,22 @@ key makes resume and de-duplication trivial: a finished run is never redone and 
 Each run's metric rows are written with the run row in one transaction (atomic), in WAL
 mode so an interrupted campaign leaves every committed run intact. On open the file is
 checked (SQLite integrity check and schema); a corrupted or foreign file raises
-:class:`StoreError` naming it and is never overwritten.
+:class:`StoreError` naming it and is never overwritten. The schema is created in one
+transaction, so a creation that failed (a full disk) leaves a file with no tables, which the
+next open treats as fresh. A full disk, a read-only file or a lock held too long while
+writing raise :class:`StoreError` naming the file; the runs committed before stay.
+
+:func:`out_dir_lock`: one writer per output folder (``OUT/.lock``, ``fcntl.flock``, so a
+holder that died never blocks).
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
+import os
+import socket
 import sqlite3
 import time
 from collections.abc import Iterable, Iterator
@@ -22,7 +31,9 @@ from typing import Any
 from aerohandling.core.files import atomic_write
 
 SCHEMA_VERSION = 1
+# one transaction (executescript would otherwise commit each CREATE on its own)
 _SCHEMA = """
+BEGIN;
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS runs (
     run_id INTEGER PRIMARY KEY,
@@ -54,12 +65,32 @@ CREATE TABLE IF NOT EXISTS ratings (
     rater TEXT NOT NULL DEFAULT '',
     PRIMARY KEY (run_id, attribute, rater)
 );
-"""
+INSERT OR IGNORE INTO meta VALUES ('schema_version', 'SCHEMA_VERSION');
+COMMIT;
+""".replace("SCHEMA_VERSION", str(SCHEMA_VERSION))
 KEY_FIELDS = ("campaign", "configuration", "driver", "scenario", "seed", "code_version")
 
 
-class StoreError(RuntimeError):
-    """The results store is corrupted, foreign or from an incompatible schema."""
+class StoreError(RuntimeError, ValueError):
+    """The results store or its output folder cannot be used: corrupted, foreign, from an
+    incompatible schema, full, read-only or in use by another process. A ValueError too: the
+    CLI reports it in one line (exit code 2)."""
+
+
+def _operational(path: Path, err: sqlite3.Error, action: str) -> StoreError:
+    """A clear StoreError for an SQLite failure of the environment (full disk, read-only
+    file, lock held)."""
+    text = str(err)
+    low = text.lower()
+    if "full" in low:
+        why = "the disk is full: free space and rerun the same command to resume"
+    elif "readonly" in low or "read-only" in low:
+        why = "the file or its folder is read-only: choose a writable --out"
+    elif "locked" in low or "busy" in low:
+        why = "another process holds the database: wait for it or choose another --out"
+    else:
+        why = "see the SQLite message"
+    return StoreError(f"{path}: cannot {action} ({text}); {why}. Runs committed before are kept")
 
 
 @dataclass(frozen=True)
@@ -94,21 +125,28 @@ class ResultStore:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             self.conn = sqlite3.connect(self.path, timeout=30.0)
+        except sqlite3.Error as err:
+            raise _operational(self.path, err, "open the results store") from None
+        try:
             if existed:
                 self._check()
             self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.execute("PRAGMA foreign_keys=ON")
-            with self.conn:
-                self.conn.executescript(_SCHEMA)
-                self.conn.execute(
-                    "INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
-                    (str(SCHEMA_VERSION),),
-                )
+            self.conn.executescript(_SCHEMA)
+        except sqlite3.OperationalError as err:
+            with contextlib.suppress(sqlite3.Error):
+                self.conn.rollback()
+            self.conn.close()
+            raise _operational(self.path, err, "create the results store's tables") from None
         except sqlite3.DatabaseError as err:
+            self.conn.close()
             raise StoreError(
                 f"{self.path}: not a readable aerohandling results store ({err}); "
                 "it was left untouched — move it away or choose another --out"
             ) from None
+        except StoreError:
+            self.conn.close()
+            raise
 
     def _check(self) -> None:
         try:
@@ -122,6 +160,8 @@ class ResultStore:
         tables = {
             r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")
         }
+        if not tables:  # a store whose creation failed (e.g. a full disk): fresh
+            return
         if not {"meta", "runs", "metrics"} <= tables:
             raise StoreError(
                 f"{self.path}: not an aerohandling results store (tables {sorted(tables)}); "
@@ -152,7 +192,15 @@ class ResultStore:
         return {tuple(r) for r in rows}
 
     def write_run(self, result: RunResult) -> int:
-        """Insert one finished run and its metrics in a single transaction; returns run_id."""
+        """Insert one finished run and its metrics in a single transaction; returns run_id.
+        StoreError (the transaction rolled back, earlier runs kept) for a full disk, a
+        read-only file or a lock held too long."""
+        try:
+            return self._write_run(result)
+        except sqlite3.OperationalError as err:
+            raise _operational(self.path, err, f"store the run {result.key.as_tuple()}") from None
+
+    def _write_run(self, result: RunResult) -> int:
         k = result.key
         with self.conn:
             cur = self.conn.execute(
@@ -176,12 +224,15 @@ class ResultStore:
         return run_id
 
     def write_ratings(self, run_id: int, ratings: dict[str, float], rater: str = "") -> None:
-        with self.conn:
-            self.conn.executemany(
-                "INSERT OR REPLACE INTO ratings (run_id, attribute, rating, rater)"
-                " VALUES (?, ?, ?, ?)",
-                [(run_id, a, float(v), rater) for a, v in ratings.items()],
-            )
+        try:
+            with self.conn:
+                self.conn.executemany(
+                    "INSERT OR REPLACE INTO ratings (run_id, attribute, rating, rater)"
+                    " VALUES (?, ?, ?, ?)",
+                    [(run_id, a, float(v), rater) for a, v in ratings.items()],
+                )
+        except sqlite3.OperationalError as err:
+            raise _operational(self.path, err, "store the ratings") from None
 
     # -- reading ------------------------------------------------------------------------------
     def metric_rows(self, campaign: str | None = None) -> list[dict[str, Any]]:
@@ -221,6 +272,64 @@ class ResultStore:
         cols = rows[0].keys() if rows else []
         table = pa.table({c: [r[c] for r in rows] for c in cols})
         return atomic_write(path, lambda fh: pq.write_table(table, fh), binary=True)
+
+
+LOCK_NAME = ".lock"
+
+
+@contextlib.contextmanager
+def out_dir_lock(out_dir: str | Path, what: str = "--out") -> Iterator[Path]:
+    """Hold ``out_dir/.lock`` (created with the folder) while the block runs: one writer per
+    output folder. A second holder is refused at once with StoreError naming the holder's
+    pid and host (read from the file). ``fcntl.flock``: the kernel drops the lock of a
+    process that died, so a stale file never blocks. The file is removed on release. Where
+    ``fcntl`` does not exist (Windows) the block runs unlocked."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows
+        yield Path(out_dir) / LOCK_NAME
+        return
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / LOCK_NAME
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = _read_holder(fd)
+            os.close(fd)
+            raise StoreError(
+                f"{what} {out} is in use by another aerohandling process ({holder}, lock file "
+                f"{path}): wait for it to finish, or choose another {what}"
+            ) from None
+        # the previous holder may have removed the file between our open and flock: then
+        # the lock we hold is on an unlinked file, and we try again with a fresh one
+        try:
+            same = os.path.samestat(os.fstat(fd), os.stat(path))
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        # the lock's own content (who holds it), not an output: written in place, since
+        # replacing the file (atomic_write) would break the lock on its inode
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()} on host {socket.gethostname()}\n".encode())
+        yield path
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+        os.close(fd)  # closing drops the flock
+
+
+def _read_holder(fd: int) -> str:
+    with contextlib.suppress(OSError):
+        text = os.pread(fd, 200, 0).decode(errors="replace").strip()
+        if text:
+            return text
+    return "pid unknown"
 
 
 def _dicts(cur: sqlite3.Cursor) -> list[dict[str, Any]]:

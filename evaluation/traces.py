@@ -7,7 +7,11 @@ float32 arrays of one length, SI units, ``t`` in s from the start of the run.
 
 Which runs keep theirs (``aerohandling evaluate --export-series``, :data:`SERIES`): ``all``
 (default), ``first`` (the campaign's first seed only: what the report plots) or ``none``.
-A resumed run's file stays as its first invocation wrote it.
+A resumed run's file stays as its first invocation wrote it; a finished run whose file is
+missing (a kill in an older version, a deleted file) is run again to write it.
+
+Every output path of a campaign is built by :func:`out_path`, which refuses a name that is not
+one plain file name or a path that would resolve outside ``--out``.
 """
 
 from __future__ import annotations
@@ -27,12 +31,46 @@ TRACE_CHANNELS = ("t", "y", "r", "a_y", "delta_sw", "T_sw", "M_z_aero", "M_x_aer
 #: ``--export-series`` values
 SERIES = ("all", "first", "none")
 _SEED = re.compile(r"seed(\d+)")
+#: the longest file name most file systems take (bytes)
+NAME_MAX = 255
+
+
+class OutputPathError(ValueError):
+    """An output file name that is not a plain name, or a path outside ``--out``."""
+
+
+def out_path(out_dir: str | Path, *parts: str) -> Path:
+    """``out_dir/parts...``, each part one plain file name (no separator, not ``.``/``..``,
+    no NUL, at most :data:`NAME_MAX` bytes), and the whole resolving inside ``out_dir``
+    (symbolic links followed); else :class:`OutputPathError` naming the part."""
+    base = Path(out_dir)
+    for part in parts:
+        if (
+            not part
+            or part in (".", "..")
+            or any(c in part for c in "/\\\0")
+            or len(part.encode("utf-8", "surrogateescape")) > NAME_MAX
+        ):
+            raise OutputPathError(
+                f"output file name {part!r} (in {base}) is not a plain file name of at most "
+                f"{NAME_MAX} bytes without '/', '\\' or NUL"
+            )
+    path = base.joinpath(*parts)
+    if not path.resolve().is_relative_to(base.resolve()):
+        raise OutputPathError(f"output file {path} resolves to {path.resolve()}, outside {base}")
+    return path
+
+
+def run_file_name(key: RunKey, seed_prefix: str = "seed", suffix: str = ".npz") -> str:
+    """``<scenario>__<configuration>__<driver>__<seed_prefix><seed><suffix>``; the
+    configuration percent-encoded (a path holds '/')."""
+    cfg = quote(key.configuration, safe="")
+    return f"{key.scenario}__{cfg}__{key.driver}__{seed_prefix}{key.seed}{suffix}"
 
 
 def trace_path(out_dir: str | Path, key: RunKey) -> Path:
     """Where the run ``key`` keeps its time series."""
-    cfg = quote(key.configuration, safe="")  # a path holds '/'
-    return Path(out_dir) / "traces" / f"{key.scenario}__{cfg}__{key.driver}__seed{key.seed}.npz"
+    return out_path(out_dir, "traces", run_file_name(key))
 
 
 def keeps_series(series: str, key: RunKey, first_seed: int) -> bool:
@@ -77,10 +115,14 @@ def load_traces(
 
 
 __all__ = [
+    "NAME_MAX",
     "SERIES",
+    "OutputPathError",
     "TRACE_CHANNELS",
     "keeps_series",
     "load_traces",
+    "out_path",
+    "run_file_name",
     "save_trace",
     "trace_path",
 ]

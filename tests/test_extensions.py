@@ -258,7 +258,7 @@ def test_yaml_copy_of_baseline_gives_bit_identical_loads(tmp_path):
 
 def test_campaign_with_custom_driver_metric_and_files(campaign):
     root, out, spec, counts, version = campaign
-    assert counts == {"total": 8, "skipped": 0, "ran": 8, "terminated": 0}
+    assert counts == {"total": 8, "skipped": 0, "ran": 8, "terminated": 0, "regenerated": 0}
     runs = _runs(out)
     # the store keeps the configuration as written in the campaign file
     assert sorted({r["configuration"] for r in runs}) == sorted(CAMPAIGN["configurations"])
