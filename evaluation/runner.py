@@ -123,18 +123,19 @@ def _write_files(out_dir: Path, out: RunOutput) -> None:
     """The run's time series and aero spectra; StoreError naming the file when the disk is
     full or the folder cannot be written (nothing of the run is stored then)."""
     key = out.result.key
+    path = trace_path(out_dir, key)
     try:
         if out.trace is not None:
             save_trace(out_dir, key, out.trace)
         if out.aero_psd is not None:
             psd = out.aero_psd
-            atomic_write(aero_psd_path(out_dir, key), lambda fh: np.savez(fh, **psd), binary=True)
+            path = aero_psd_path(out_dir, key)
+            atomic_write(path, lambda fh: np.savez(fh, **psd), binary=True)
     except OSError as err:
-        where = err.filename or out_dir
         raise StoreError(
-            f"{where}: cannot write the files of run {key.as_tuple()} "
-            f"({err.strerror or err}); the runs stored before are kept: fix it and rerun the "
-            "same command to resume"
+            f"{err.filename or path}: cannot write ({err.strerror or err}) the files of run "
+            f"{key.scenario}/{key.configuration}/{key.driver}/seed {key.seed}; the runs stored "
+            "before are kept: fix it and rerun the same command to resume"
         ) from None
 
 

@@ -315,8 +315,9 @@ def out_dir_lock(out_dir: str | Path, what: str = "--out") -> Iterator[Path]:
     try:
         # the lock's own content (who holds it), not an output: written in place, since
         # replacing the file (atomic_write) would break the lock on its inode
-        os.ftruncate(fd, 0)
-        os.write(fd, f"pid {os.getpid()} on host {socket.gethostname()}\n".encode())
+        with contextlib.suppress(OSError):  # a full disk: the lock holds all the same
+            os.ftruncate(fd, 0)
+            os.write(fd, f"pid {os.getpid()} on host {socket.gethostname()}\n".encode())
         yield path
     finally:
         with contextlib.suppress(OSError):
