@@ -215,7 +215,7 @@ def test_entry_points_are_discovered_by_importlib_metadata(site):
     assert m(rec, 100.0) == 0.4 and get_metric(f"{PLUGIN}:lane_offset_peak")(rec, 100.0) == 0.4
     # an entry point metric is part of the default metric set of a campaign
     spec = CampaignSpec.model_validate(
-        {**CAMPAIGN, "configurations": ["baseline"], "metrics": None, "env": {}}
+        {**CAMPAIGN, "configurations": ["baseline"], "metrics": None, "env": {}, "verdicts": {}}
     )
     names = metric_names_for(spec, "straight")
     assert "lane_offset_peak" in names and "sdlp" in names and "yaw_gain" in names
