@@ -283,3 +283,57 @@ def test_bad_campaign_is_refused_before_anything_is_written(
     absent = tmp_path / "absent" / "out"
     assert main([*args, "--out", str(absent)]) == 2
     assert not (tmp_path / "absent").exists()
+
+
+def test_a_declared_verdict_without_data_is_inconclusive_not_dropped():
+    from aerohandling.evaluation.campaign import CampaignSpec
+    from aerohandling.evaluation.stats import summarise, summary_json
+
+    spec = CampaignSpec.model_validate({**DEFAULT, "seeds": 2})
+
+    def rows(cfg: str, value: float | None) -> list[dict]:
+        return [
+            {"configuration": cfg, "driver": "mpc", "scenario": "straight", "seed": s,
+             "metric": "yaw_rate_rms", "value": value, "terminated": 0}
+            for s in range(2)
+        ]  # fmt: skip
+
+    only_reference = summary_json(spec, summarise(spec, rows("baseline", 0.01)))
+    v = [v for v in only_reference["verdicts"] if v["attribute"] == "straight_line_stability"]
+    # every declared verdict, for each driver of its scenario, is listed
+    assert len(only_reference["verdicts"]) == len(spec.verdicts) * 3
+    mpc = next(x for x in v if x["driver"] == "mpc")
+    assert mpc["verdict"] == "inconclusive" and mpc["n_pairs"] == 0
+    assert "no stored value of yaw_rate_rms for combi_lamp_vg" in mpc["reason"]
+    assert mpc["relative_change"] is None and mpc["ci95"] == [None, None]
+    nan = summary_json(spec, summarise(spec, rows("baseline", None) + rows("combi_lamp_vg", None)))
+    mpc = next(
+        x for x in nan["verdicts"] if x["attribute"] == "straight_line_stability"
+        and x["driver"] == "mpc"
+    )  # fmt: skip
+    assert (
+        mpc["verdict"] == "inconclusive"
+        and "not finite on any of the 2 paired seeds" in (mpc["reason"])
+    )
+    ok = summary_json(spec, summarise(spec, rows("baseline", 0.01) + rows("combi_lamp_vg", 0.02)))
+    mpc = next(
+        x for x in ok["verdicts"] if x["attribute"] == "straight_line_stability"
+        and x["driver"] == "mpc"
+    )  # fmt: skip
+    assert mpc["verdict"] == "worse" and mpc["reason"] == "" and mpc["n_pairs"] == 2
+
+
+def test_output_paths_stay_inside_out(tmp_path):
+    from aerohandling.evaluation.traces import OutputPathError, out_path
+
+    assert out_path(tmp_path, "traces", "a__b__c__seed1.npz") == tmp_path / "traces" / (
+        "a__b__c__seed1.npz"
+    )
+    for bad in ("..", ".", "", "a/b", "/etc", "a\\b", "a\x00b", "x" * 256):
+        with pytest.raises(OutputPathError, match="not a plain file name"):
+            out_path(tmp_path, "traces", bad)
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "traces").symlink_to(tmp_path / "elsewhere")
+    with pytest.raises(OutputPathError, match="outside"):
+        out_path(tmp_path / "out", "traces", "x.npz")
