@@ -293,7 +293,12 @@ def out_dir_lock(out_dir: str | Path, what: str = "--out") -> Iterator[Path]:
     out.mkdir(parents=True, exist_ok=True)
     path = out / LOCK_NAME
     while True:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as err:  # a folder of that name, a read-only file system
+            raise StoreError(
+                f"{path}: cannot create the lock file of {what} {out} ({err.strerror or err})"
+            ) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
