@@ -94,7 +94,11 @@ def test_campaign_verdicts_store_and_resume(tmp_path):
     out = tmp_path / "run"
     s1 = evaluate(_spec(), out, backend="inline", progress=False)
     assert s1["run_counts"] == {
-        "total": 12, "skipped": 0, "ran": 12, "terminated": 0, "regenerated": 0
+        "total": 12,
+        "skipped": 0,
+        "ran": 12,
+        "terminated": 0,
+        "regenerated": 0,
     }
     doc = json.loads((out / "summary.json").read_text())
     assert doc["format"] == "aerohandling-evaluation/1" and doc["seeds"] == 3
