@@ -35,6 +35,7 @@ def evaluate(
     progress: bool = True,
     exports: tuple[str, ...] = ("csv", "parquet"),
     series: str = "all",
+    wait: bool = False,
 ) -> dict[str, Any]:
     """Run (or resume) a campaign into ``out`` and write its outputs; returns the summary.
 
@@ -47,9 +48,9 @@ def evaluate(
     Everything is checked before ``out`` is touched: the campaign whole (its drivers built
     once), the options, and that ``out`` is (or can be made) a writable folder. ``out`` then
     holds ``out/.lock`` while this runs: a second process on the same folder is refused
-    (StoreError naming the holder's pid). A full disk or an unwritable file while running
-    raises StoreError naming the file; the runs stored before stay, and the same call
-    resumes them."""
+    (StoreError naming the holder's pid), or with ``wait`` waits for it. A full disk or an
+    unwritable file while running raises StoreError naming the file; the runs stored before
+    stay, and the same call resumes them."""
     if isinstance(campaign, CampaignSpec):
         spec, source = campaign, None
     else:
@@ -65,7 +66,7 @@ def evaluate(
     out_dir = check_writable_dir(out, "--out")
     t0 = time.perf_counter()
     version = code_version()
-    with out_dir_lock(out_dir):
+    with out_dir_lock(out_dir, wait=wait):
         try:
             return _evaluate(spec, out_dir, t0, version, backend, workers, ray_address,
                              progress, exports, series)  # fmt: skip

@@ -278,12 +278,13 @@ LOCK_NAME = ".lock"
 
 
 @contextlib.contextmanager
-def out_dir_lock(out_dir: str | Path, what: str = "--out") -> Iterator[Path]:
+def out_dir_lock(out_dir: str | Path, what: str = "--out", wait: bool = False) -> Iterator[Path]:
     """Hold ``out_dir/.lock`` (created with the folder) while the block runs: one writer per
     output folder. A second holder is refused at once with StoreError naming the holder's
-    pid and host (read from the file). ``fcntl.flock``: the kernel drops the lock of a
-    process that died, so a stale file never blocks. The file is removed on release. Where
-    ``fcntl`` does not exist (Windows) the block runs unlocked."""
+    pid and host (read from the file), or, with ``wait``, waits until the lock is free.
+    ``fcntl.flock``: the kernel drops the lock of a process that died, so a stale file never
+    blocks. The file is removed on release. Where ``fcntl`` does not exist (Windows) the
+    block runs unlocked."""
     try:
         import fcntl
     except ImportError:  # pragma: no cover - Windows
@@ -300,7 +301,7 @@ def out_dir_lock(out_dir: str | Path, what: str = "--out") -> Iterator[Path]:
                 f"{path}: cannot create the lock file of {what} {out} ({err.strerror or err})"
             ) from None
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX if wait else fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = _read_holder(fd)
             os.close(fd)

@@ -247,6 +247,23 @@ def test_second_process_is_refused_with_the_holder_pid(tmp_path, capsys):
     assert not (out / ".lock").exists()
 
 
+def test_wait_for_the_lock(tmp_path):
+    import threading
+
+    out = tmp_path / "out"
+    holder = subprocess.Popen([sys.executable, "-c", _HOLDER, str(out)], stdout=subprocess.PIPE,
+                              text=True)  # fmt: skip
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        threading.Timer(0.3, holder.kill).start()  # the holder ends while we wait
+        with out_dir_lock(out, wait=True) as lock:
+            assert holder.wait() != 0  # acquired only once the holder was gone
+            assert lock.read_text().startswith(f"pid {os.getpid()} on host ")
+    finally:
+        holder.kill()
+        holder.wait()
+
+
 # -- kills -------------------------------------------------------------------------------------
 def test_kill_right_after_a_commit_loses_no_file(tmp_path, monkeypatch):
     from aerohandling.evaluation.evaluate import evaluate
