@@ -215,7 +215,7 @@ def test_entry_points_are_discovered_by_importlib_metadata(site):
     assert m(rec, 100.0) == 0.4 and get_metric(f"{PLUGIN}:lane_offset_peak")(rec, 100.0) == 0.4
     # an entry point metric is part of the default metric set of a campaign
     spec = CampaignSpec.model_validate(
-        {**CAMPAIGN, "configurations": ["baseline"], "metrics": None, "env": {}}
+        {**CAMPAIGN, "configurations": ["baseline"], "metrics": None, "env": {}, "verdicts": {}}
     )
     names = metric_names_for(spec, "straight")
     assert "lane_offset_peak" in names and "sdlp" in names and "yaw_gain" in names
@@ -258,7 +258,7 @@ def test_yaml_copy_of_baseline_gives_bit_identical_loads(tmp_path):
 
 def test_campaign_with_custom_driver_metric_and_files(campaign):
     root, out, spec, counts, version = campaign
-    assert counts == {"total": 8, "skipped": 0, "ran": 8, "terminated": 0}
+    assert counts == {"total": 8, "skipped": 0, "ran": 8, "terminated": 0, "regenerated": 0}
     runs = _runs(out)
     # the store keeps the configuration as written in the campaign file
     assert sorted({r["configuration"] for r in runs}) == sorted(CAMPAIGN["configurations"])
