@@ -112,7 +112,7 @@ M = TypeVar("M", bound=BaseModel)
 def format_validation_error(err: ValidationError, source: str) -> str:
     lines = [f"{source}: invalid parameters"]
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"]) or "<root>"
+        loc = ".".join(str(p) for p in e["loc"])
         msg = e["msg"].removeprefix("Value error, ")
         got = e.get("input")
         got_s = "" if isinstance(got, dict) else f" (got {got!r})"
@@ -121,7 +121,8 @@ def format_validation_error(err: ValidationError, source: str) -> str:
             got_s = ""
         elif e["type"] == "extra_forbidden":
             msg = "unknown field"
-        lines.append(f"  field '{loc}': {msg}{got_s}")
+        # a whole-file check names its own fields in the message
+        lines.append(f"  field '{loc}': {msg}{got_s}" if loc else f"  {msg}{got_s}")
     return "\n".join(lines)
 
 
