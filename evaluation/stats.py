@@ -120,7 +120,9 @@ def paired_relative_change(
 
 
 def decide(metric: str, lo: float, hi: float) -> str:
-    if not (np.isfinite(lo) and np.isfinite(hi)) or lo <= 0.0 <= hi:
+    if not (np.isfinite(lo) and np.isfinite(hi)):  # e.g. a reference mean of 0: no interval
+        return "inconclusive"
+    if lo <= 0.0 <= hi:
         return "unchanged"
     lower_better = get_metric(metric).lower_is_better
     decreased = hi < 0.0
@@ -183,13 +185,20 @@ def summarise(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
                     continue
                 change, lo, hi = paired_relative_change(x, y, spec.bootstrap, spec.confidence)
                 diff, dlo, dhi = mean_ci(y[ok] - x[ok], spec.bootstrap, spec.confidence)
+                verdict = decide(vs.metric, lo, hi)
+                reason = (
+                    f"the relative change of {vs.metric} has no finite interval (the "
+                    f"reference mean {np.mean(x[ok]):.3g} is too close to zero)"
+                    if verdict == "inconclusive"
+                    else ""
+                )
                 verdicts.append(
                     Verdict(
                         attr,
                         cfg,
                         spec.reference,
                         drv,
-                        decide(vs.metric, lo, hi),
+                        verdict,
                         vs.metric,
                         change,
                         (lo, hi),
@@ -200,6 +209,7 @@ def summarise(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
                         float(np.mean(y[ok])) if ok.any() else float("nan"),
                         diff,
                         (dlo, dhi),
+                        reason=reason,
                     )
                 )
     claims = []

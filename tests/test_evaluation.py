@@ -88,6 +88,10 @@ def test_statistics_closed_form():
     assert ch == pytest.approx(-0.2) and hi < 0
     assert decide("yaw_rate_rms", lo, hi) == "improved"
     assert decide("yaw_linearity_index", lo, hi) == "worse"  # higher is better there
+    # a reference mean of zero: no relative interval, so no verdict either way
+    ch, lo, hi = paired_relative_change(np.array([-1.0, 1.0, -2.0, 2.0]), ref[:4], 2000, 0.95)
+    assert np.isnan([ch, lo, hi]).all()
+    assert decide("yaw_rate_rms", lo, hi) == "inconclusive"
 
 
 def test_campaign_verdicts_store_and_resume(tmp_path):
