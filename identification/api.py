@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from aerohandling.core.files import atomic_write_text
+from aerohandling.core.files import atomic_write_text, check_writable_dir
 from aerohandling.core.progress import progress_bar
-from aerohandling.measurements.bundle import Bundle, BundleError, load_bundle
+from aerohandling.measurements.bundle import Bundle, BundleError, check_identifiable, load_bundle
 
 from ._blas import single_threaded_blas
 from .core import DBIC_MAX, LoopResult
@@ -64,8 +64,10 @@ def identify(
     ``progress``: a bar on stderr (:func:`aerohandling.core.progress.progress_bar`) over the
     stages, the loop's current round and candidate beside it.
 
-    Raises :class:`BundleError` on a bad bundle and ``ValueError`` on an unknown model or a
-    model that does not fit the bundle's kind."""
+    Raises :class:`BundleError` on a bad bundle (degenerate data too: a signal the model
+    needs that is constant over all runs, :func:`~aerohandling.measurements.bundle.
+    check_identifiable`) and ``ValueError`` on an unknown model or a model that does not fit
+    the bundle's kind, all before any fit."""
     with progress_bar(len(STAGES) - 1, "identify", "stage", progress) as bar:
         return _identify(data, model, max_steps, verbose, bar)
 
@@ -89,6 +91,7 @@ def _identify(
             f"{bundle.path.name}: model '{model}' applies to {spec.kind} bundles, this one is "
             f"{bundle.kind}; use --model {' or '.join(fits)}"
         )
+    check_identifiable(bundle)  # a constant input or a dead sensor: refused before any fit
     bar.update()
     bar.set_postfix_str(STAGES[1])
     log: list[str] = []
@@ -141,10 +144,11 @@ def run_identify(
 ) -> Identification:
     """:func:`identify` then :func:`write_outputs`, with one progress bar over all
     :data:`STAGES` (``progress``); a refused input writes nothing (the bundle is validated and
-    identified before ``out_dir`` is created)."""
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: exists and is not a folder")
+    identified before ``out_dir`` is created).
+
+    Raises :class:`~aerohandling.core.files.OutputDirError` (a ValueError) before anything is
+    read or fitted if ``out_dir`` cannot be written (a file, a read-only file system)."""
+    out = check_writable_dir(out_dir, "--out")
     with progress_bar(len(STAGES), "identify", "stage", progress) as bar:
         ident = _identify(data, model, max_steps, verbose, bar)
         _write_outputs(ident, out, bar)

@@ -23,6 +23,7 @@ from aerohandling.core.report import (
     table,
 )
 
+from . import plausibility
 from .core import ALPHA, DBIC_MAX, Attempt, ChannelFit, Diagnosis, LoopResult, Step
 from .protocols import Session
 from .stats import pooled_acf
@@ -281,6 +282,7 @@ def build_json(session: Session, result: LoopResult, data_name: str, model: str)
         doc["baseline"]["free_fit_reference"] = free
     doc.update(session.extra_sections(result))
     doc["notes"] = session.notes(result)
+    doc["plausibility"] = plausibility.check(doc)  # [] when every parameter is plausible
     return _r(doc)
 
 
@@ -325,6 +327,11 @@ def summary_text(doc: dict) -> str:
         lines.append(f"  unexplained on {u['channel']}{fq}: {u['description']}")
     for u in f["not_identifiable"]:
         lines.append(f"  not identifiable: {u['effect']} on {u['channel']}: {u['reason']}")
+    for p in doc.get("plausibility", []):
+        lines.append(
+            f"  IMPLAUSIBLE {p['parameter']} = {p['value']} (allowed {p['allowed']}): "
+            f"{p['likely_cause']}"
+        )
     return "\n".join(lines)
 
 
@@ -426,6 +433,16 @@ def render_html(session: Session, result: LoopResult, doc: dict) -> str:
                 [[u["effect"], u["channel"], u["reason"]] for u in f["not_identifiable"]],
             ),
         )
+    implausible = doc.get("plausibility", [])
+    page.section(
+        "Plausibility of the identified parameters",
+        table(
+            ("parameter", "value", "allowed", "likely cause"),
+            [[p["parameter"], p["value"], p["allowed"], p["likely_cause"]] for p in implausible],
+        )
+        if implausible
+        else Text("Every checked parameter lies within its physical range."),
+    )
     keys = [k for k in b["tests"] if k != "by_channel"]
     page.section(
         "Residual tests (p-values)",

@@ -187,7 +187,10 @@ class VehicleData:
         veh = bundle.vehicle or {}
         L = veh.get("wheelbase_m")
         if not (isinstance(L, (int, float)) and not isinstance(L, bool) and L > 0):
-            raise BundleError(f"{side}: vehicle.wheelbase_m must be a positive number")
+            raise BundleError(
+                f"{side}: field 'vehicle.wheelbase_m' must be a number > 0 (m) for the "
+                f"single-track model; {'it is missing' if L is None else f'got {L!r}'}"
+            )
         self.L = float(L)
         share = veh.get("a_m")
         self.a = float(share) if isinstance(share, (int, float)) else FRONT_SHARE_DEFAULT * self.L

@@ -28,7 +28,7 @@ from aerohandling.aero_models.fluctuation import (
     spectral_matrix,
 )
 from aerohandling.core.config import Quantity
-from aerohandling.measurements.bundle import Bundle, BundleError, load_bundle
+from aerohandling.measurements.bundle import Bundle, BundleError, check_identifiable, load_bundle
 
 
 def _spectrum_paths(cfg: FluctuationConfig, with_pressures: bool) -> list[tuple[str, ...]]:
@@ -103,6 +103,7 @@ def calibrate(
     where = str(bnd.path)
     if bnd.kind != "load_time_series":
         raise BundleError(f"{where}: calibrate needs kind 'load_time_series', got '{bnd.kind}'")
+    check_identifiable(bnd)  # a constant load channel: nothing to fit
     tmpl = (
         template if isinstance(template, FluctuationConfig) else load_fluctuation_config(template)
     )

@@ -126,7 +126,7 @@ def test_missing_sidecar_and_data(tmp_path):
         (lambda m: m["signals"].update(p_L1={"unit": "1"}), r"signal\(s\) \['p_L1'\] declared"),
         (lambda m: m["runs"].pop("r1"), r"run\(s\) \['r1'\] have no entry"),
         (lambda m: m["runs"].update(r9={}), r"run\(s\) \['r9'\] of the sidecar have no rows"),
-        (lambda m: m["body"].pop("L_m"), "body.L_m must be a positive number"),
+        (lambda m: m["body"].pop("L_m"), "field 'body.L_m' must be a positive number"),
         (lambda m: m.pop("body"), "body.L_m"),
     ],
 )
@@ -286,12 +286,16 @@ def test_empty_and_duplicate_header(tmp_path):
 
 
 def test_forced_oscillation_run_metadata(tmp_path):
-    sig = {k: np.zeros(40) for k in ("z", "theta", "CX", "CZ", "CMY")}
+    sig = {k: np.zeros(400) for k in ("theta", "CX", "CZ", "CMY")}
+    sig["z"] = 0.008 * np.sin(2 * np.pi * 2.0 * np.arange(400) / 400.0)
     meta = {"h0": {"motion": "heave", "f_hz": 2.0, "amplitude": 0.008, "U_mps": 40.0}}
-    p = write_bundle(tmp_path / "fo.csv", "forced_oscillation", 400.0, {"h0": sig}, runs_meta=meta)
+    body = {"L_m": 1.044, "A_m2": 0.112}
+    p = write_bundle(
+        tmp_path / "fo.csv", "forced_oscillation", 400.0, {"h0": sig}, runs_meta=meta, body=body
+    )
     assert load_bundle(p).runs["h0"].meta["f_hz"] == 2.0
     edit_json(p, lambda m: m["runs"]["h0"].update(motion="roll"))
-    with pytest.raises(BundleError, match="runs.h0.motion must be 'heave' or 'pitch'"):
+    with pytest.raises(BundleError, match="'runs.h0.motion' must be 'heave' or 'pitch'; got"):
         load_bundle(p)
 
 
@@ -300,7 +304,15 @@ def test_gzip_bundle_written_by_hand(tmp_path):
         "format": "aerohandling-measurement/1",
         "kind": "vehicle_test",
         "sample_rate_hz": 2.0,
-        "signals": {"t": {"unit": "s"}, **{k: {"unit": "1"} for k in ("delta_sw", "v", "r", "ay")}},
+        "signals": {
+            "t": {"unit": "s"},
+            **{
+                k: {"unit": u}
+                for k, u in zip(
+                    ("delta_sw", "v", "r", "ay"), ("rad", "m/s", "rad/s", "m/s^2"), strict=True
+                )
+            },
+        },
     }
     (tmp_path / "h.json").write_text(json.dumps(side))
     rows = "t,delta_sw,v,r,ay\n" + "".join(f"{i / 2},0,1,0,0\n" for i in range(20))

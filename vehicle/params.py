@@ -23,7 +23,11 @@ from aerohandling.core.config import (
     load_config,
 )
 
+#: steering ratio a parameter file may give (steering-wheel / road-wheel angle)
 Ratio = bounded(gt=1.0, le=40.0)
+#: steering ratios of production cars and trucks: an identified ratio outside is implausible
+#: (identification flags it; x57 off is a steering angle logged in deg but declared rad)
+PLAUSIBLE_STEERING_RATIO = (5.0, 40.0)
 SmallAngleGain = bounded(ge=-0.5, le=0.5)
 
 
@@ -137,6 +141,12 @@ class VehicleParams(BaseModel):
                 raise ValueError(
                     f"ride.cg_to_{side}_axle ({b}) must equal chassis.cg_to_{side}_axle ({a})"
                 )
+        k = (c.yaw_inertia.value / c.mass.value) ** 0.5  # yaw radius of gyration, m
+        if not k < self.wheelbase:
+            raise ValueError(
+                f"chassis.yaw_inertia / chassis.mass gives a yaw radius of gyration of {k:.3g} m, "
+                f"not below the wheelbase {self.wheelbase:.3g} m: is yaw_inertia in kg m^2?"
+            )
         h = c.cg_height.value
         if (
             max(self.roll.roll_centre_height_front.value, self.roll.roll_centre_height_rear.value)
