@@ -79,6 +79,7 @@ def _identify(
     verbose: Callable[[str], None] | None,
     bar: Any,
 ) -> Identification:
+    _check_max_steps(max_steps)
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}: allowed {', '.join(MODELS)}")
     spec = MODELS[model]
@@ -112,6 +113,11 @@ def _identify(
     return Identification(
         bundle.path.name, model, session, result, report, time.perf_counter() - t0, log
     )
+
+
+def _check_max_steps(max_steps: object) -> None:
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0:
+        raise ValueError(f"--max-steps must be a whole number >= 0, got {max_steps!r}")
 
 
 def write_outputs(ident: Identification, out_dir: str | Path) -> tuple[Path, Path]:
@@ -148,6 +154,7 @@ def run_identify(
 
     Raises :class:`~aerohandling.core.files.OutputDirError` (a ValueError) before anything is
     read or fitted if ``out_dir`` cannot be written (a file, a read-only file system)."""
+    _check_max_steps(max_steps)
     out = check_writable_dir(out_dir, "--out")
     with progress_bar(len(STAGES), "identify", "stage", progress) as bar:
         ident = _identify(data, model, max_steps, verbose, bar)

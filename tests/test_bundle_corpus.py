@@ -279,6 +279,18 @@ REFUSED: dict[str, tuple[str, bool, Callable[[Path, Path], None], list[str]]] = 
         run_field("h05", amplitude=8.0),
         ["runs.h05.amplitude", "plausible"],
     ),
+    "static run declared dynamic": (
+        "fo",
+        False,
+        run_field("h03", f_hz=4.0),
+        ["runs.h03.f_hz", "'z'", "static run"],
+    ),
+    "static position of the wrong sign": (
+        "fo",
+        False,
+        run_field("p12", amplitude=0.015323990832510213),
+        ["runs.p12.amplitude", "'theta'", "sign"],
+    ),
     # numeric sidecar fields: NaN, inf, bool, string, sign, range
     "sample rate NaN": (
         "fo",
@@ -701,6 +713,14 @@ def test_out_that_is_a_file_is_refused_before_reading(bases, tmp_path, capsys):
     assert rc == 2 and "not a folder" in capsys.readouterr().err
 
 
+def test_negative_max_steps_is_refused_before_reading(bases, tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["identify", str(bases["fo"]), "--model", "qum", "--out", str(out),
+               "--max-steps", "-1"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert rc == 2 and "--max-steps" in err and "-1" in err and not out.exists()
+
+
 def test_read_only_out_is_refused_before_the_fit(bases, tmp_path, capsys):
     ro = tmp_path / "ro"
     ro.mkdir()
@@ -723,14 +743,17 @@ def test_read_only_out_is_refused_before_the_fit(bases, tmp_path, capsys):
 # ----------------------------------------------------------------------------- plausibility
 
 
-def test_steering_angle_in_degrees_is_flagged(bases, tmp_path, capsys):
+def test_steering_angle_in_degrees_is_flagged(bases, tmp_path, capsys, monkeypatch):
     """A steering angle logged in deg but declared rad loads (it is within 20 rad) and fits,
     but its steering ratio (x57) is flagged in identification.json, report.html and stdout."""
+    from aerohandling.identification.vehicle import VehicleSession
+
+    monkeypatch.setattr(VehicleSession, "figures", lambda self, result: [])  # seconds saved
     csv, side = _copy(bases, "veh", tmp_path)
     scaled("delta_sw", 180 / math.pi)(csv, side)
     out = tmp_path / "out"
     rc = main(["identify", str(csv), "--model", "single_track", "--out", str(out),
-               "--no-progress", "--max-steps", "1"])  # fmt: skip
+               "--no-progress", "--max-steps", "0"])  # fmt: skip
     cap = capsys.readouterr()
     assert rc == 0, cap.err
     doc = json.loads((out / "identification.json").read_text())

@@ -667,11 +667,14 @@ def _check_amplitude(sidecar: Path, run: Run, sig_meta: Mapping[str, Mapping[str
                 f"signal '{inp}' barely moves (half range {measured:.3g} {unit}) and sits at "
                 f"{mean:.6g} {unit}, the declared amplitude: a static run (f_hz = 0)?"
             )
-        how = "mean" if m["f_hz"] == 0 else "half range"
+        how = "mean" if static else "half range"
+        what = f"signals.{inp}.unit or runs.{run.id}.amplitude_unit"
+        if ratio < 0:
+            what = f"signals.{inp}.unit, runs.{run.id}.amplitude_unit or the amplitude's sign"
         raise BundleError(
             f"{sidecar}: run '{run.id}': declared runs.{run.id}.amplitude {a:.6g} {unit}, but "
-            f"signal '{inp}' has a {how} of {measured:.6g} {unit} ({ratio:.3g} x): is "
-            f"signals.{inp}.unit or runs.{run.id}.amplitude_unit right?"
+            f"signal '{inp}' has a {how} of {measured:.6g} {unit} ({ratio:.3g} x): is {what} "
+            "right?"
         )
 
 
