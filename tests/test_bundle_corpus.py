@@ -285,6 +285,12 @@ REFUSED: dict[str, tuple[str, bool, Callable[[Path, Path], None], list[str]]] = 
         run_field("h03", f_hz=4.0),
         ["runs.h03.f_hz", "'z'", "static run"],
     ),
+    "dynamic run of amplitude 0": (
+        "fo",
+        False,
+        run_field("h05", amplitude=0),
+        ["runs.h05.amplitude", "'z'", "half range"],
+    ),
     "static position of the wrong sign": (
         "fo",
         False,

@@ -628,7 +628,7 @@ def _convert_run(m: dict[str, Any], rid: str, sidecar: Path, kind: str) -> list[
     inp = _MOTION_INPUT.get(m.get("motion", "")) if kind == "forced_oscillation" else None
     expected = {"amplitude": (CONTRACT[kind][inp],)} if inp else {}
     done = _convert_meta(m, f"runs.{rid}", sidecar, expected)
-    if inp and "amplitude" in m:
+    if inp and m.get("amplitude") is not None:
         si = CONTRACT[kind][inp]
         if "amplitude_unit" not in m:
             m["amplitude_unit"] = si
@@ -652,16 +652,18 @@ def _check_amplitude(sidecar: Path, run: Run, sig_meta: Mapping[str, Mapping[str
     m = run.meta
     inp = _MOTION_INPUT.get(m.get("motion", ""))
     a = m.get("amplitude")
-    if inp is None or inp not in run.signals or not a or m.get("f_hz") is None:
+    if inp is None or inp not in run.signals or a is None or m.get("f_hz") is None:
         return
     x = run.signals[inp]
     static = m["f_hz"] == 0
+    if static and a == 0:
+        return  # a static run at the zero position: no ratio to check
     measured = float(np.mean(x)) if static else 0.5 * float(np.ptp(x))
-    ratio = measured / (a if static else abs(a))
+    ratio = measured / (a if static else abs(a)) if a else math.inf
     if not 1 / AMPLITUDE_RATIO <= ratio <= AMPLITUDE_RATIO:
         unit = sig_meta[inp]["unit"]
         mean = float(np.mean(x))
-        if not static and 1 / AMPLITUDE_RATIO <= mean / a <= AMPLITUDE_RATIO:
+        if not static and a and 1 / AMPLITUDE_RATIO <= mean / a <= AMPLITUDE_RATIO:
             raise BundleError(
                 f"{sidecar}: run '{run.id}': declared runs.{run.id}.f_hz = {m['f_hz']:g} Hz, but "
                 f"signal '{inp}' barely moves (half range {measured:.3g} {unit}) and sits at "
