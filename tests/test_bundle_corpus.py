@@ -833,3 +833,63 @@ def test_load_bundle_raises_bundle_error_only(bases, tmp_path):
         mutate(csv, side)
         with pytest.raises(BundleError):
             load_bundle(csv)
+
+
+# ----------------------------------------------------------------------------- fuzz
+
+
+def _sidecar_paths(o: object, p: tuple = ()):
+    if isinstance(o, dict):
+        for k, v in o.items():
+            yield p + (k,)
+            yield from _sidecar_paths(v, p + (k,))
+
+
+def _byte_edit(seed: float, csv: Path, side: Path) -> None:
+    import random
+
+    r = random.Random(seed)
+    target = side if r.random() < 0.5 else csv
+    b = bytearray(target.read_bytes())
+    for _ in range(r.choice((1, 2, 5))):
+        i = r.randrange(len(b))
+        b[i : i + r.choice((0, 1))] = bytes([r.choice(b'0.,-e\n"{}:nN \xff')])
+    target.write_bytes(bytes(b))
+
+
+def _put(path: tuple, value: object, meta: dict) -> None:
+    o = meta
+    for k in path[:-1]:
+        o = o[k]
+    o[path[-1]] = value
+
+
+def test_random_corruptions_give_a_bundle_error_or_a_valid_bundle(bases, tmp_path):
+    """Seeded fuzzing: random byte edits of either file, and every sidecar field replaced by a
+    value of another type; each load gives a BundleError or a bundle, never another exception
+    or a numpy warning (what the CLI would print as a traceback)."""
+    import random
+    import warnings
+    from functools import partial
+
+    rng = random.Random(17)
+    other = [True, None, "x", math.nan, -math.inf, -1, 1e300, [1], {"a": 1}]
+    cases = [(rng.choice(("fo", "veh", "loads")), rng.random() < 0.3,
+              partial(_byte_edit, rng.random())) for _ in range(90)]  # fmt: skip
+    for kind in ("fo", "veh"):
+        meta = json.loads(bases[kind].with_suffix(".json").read_text())
+        cases += [(kind, False, js(partial(_put, p, rng.choice(other))))
+                  for p in _sidecar_paths(meta)]  # fmt: skip
+    refused = 0
+    for i, (kind, gz, edit) in enumerate(cases):
+        d = tmp_path / str(i)
+        d.mkdir()
+        csv, side = _copy(bases, kind, d, gz)
+        edit(csv, side)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            try:
+                check_identifiable(load_bundle(csv))
+            except BundleError:
+                refused += 1
+    assert refused > len(cases) // 2
