@@ -592,6 +592,19 @@ def test_malformed_bundle_refused_by_the_cli(case, bases, tmp_path, capsys):
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
+def test_ambiguous_or_missing_data_file_refused(bases, tmp_path, capsys):
+    csv, side = _copy(bases, "fo", tmp_path)
+    (tmp_path / "fo.csv.gz").write_bytes(gzip.compress(csv.read_bytes()))
+    out = tmp_path / "out"
+    before = _sentinel(out)
+    for arg, words in ((tmp_path / "fo", ["fo.csv", "fo.csv.gz", "name one"]),
+                       (tmp_path / "gone.json", ["gone.csv", "data file not found"])):  # fmt: skip
+        rc = main(["identify", str(arg), "--model", "qum", "--out", str(out), "--no-progress"])
+        err = capsys.readouterr().err
+        assert rc == 2 and all(w in err for w in words), err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
 def test_corpus_size():
     assert len(REFUSED) >= 50 and len(ACCEPTED) >= 10
 
