@@ -645,6 +645,7 @@ ACCEPTED: dict[str, tuple[str, dict[str, tuple[float, str]]]] = {
     "coefficients in percent": ("loads", {"CY": (100.0, "%")}),
     "pressure in kPa": ("loads", {"p_L1": (1e-3, "kPa")}),
     "spelling variants": ("veh", {"ay": (1.0, "m/s2"), "r": (1.0, "rad s^-1")}),
+    "angle declared 1 (rad in SI)": ("fo", {"theta": (1.0, "1")}),
 }
 
 

@@ -366,6 +366,8 @@ def _conversion(
         raise BundleError(
             f"{where}: {what} {declared!r} is not a known unit; allowed: {_allowed_text(expected)}"
         )
+    if u.si == "1" and "rad" in expected and u.scale == 1.0:
+        return "rad", 1.0, declared  # an angle declared "1": rad is 1 in SI
     if expected and u.si not in expected:
         dims = " or ".join(f"{s} ({U.dimension_of(s)})" for s in expected)
         raise BundleError(
