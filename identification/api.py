@@ -65,9 +65,10 @@ def identify(
     stages, the loop's current round and candidate beside it.
 
     Raises :class:`BundleError` on a bad bundle (degenerate data too: a signal the model
-    needs that is constant over all runs, :func:`~aerohandling.measurements.bundle.
-    check_identifiable`) and ``ValueError`` on an unknown model or a model that does not fit
-    the bundle's kind, all before any fit."""
+    needs that is constant over all runs, see
+    :func:`~aerohandling.measurements.bundle.check_identifiable`) and ``ValueError`` on an
+    unknown model, a negative ``max_steps`` or a model that does not fit the bundle's kind,
+    all before any fit."""
     with progress_bar(len(STAGES) - 1, "identify", "stage", progress) as bar:
         return _identify(data, model, max_steps, verbose, bar)
 
