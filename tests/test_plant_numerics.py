@@ -148,6 +148,9 @@ def test_wrong_type_and_missing_field(tmp_path):
     path = _write(tmp_path, lambda d: d["tyres"]["relaxation_length"].update(value="long"))
     with pytest.raises(ConfigError, match=r"tyres\.relaxation_length\.value"):
         load_vehicle(path)
+    path = _write(tmp_path, lambda d: d["tyres"]["relaxation_length"].update(value=True))
+    with pytest.raises(ConfigError, match=r"tyres\.relaxation_length\.value': value must be a"):
+        load_vehicle(path)  # a YAML boolean is not the number 1
     path = _write(tmp_path, lambda d: d["steering"].pop("ratio"))
     with pytest.raises(ConfigError, match=r"steering\.ratio': missing required field"):
         load_vehicle(path)

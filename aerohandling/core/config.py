@@ -21,7 +21,14 @@ from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import yaml
-from pydantic import AfterValidator, BaseModel, ConfigDict, ValidationError, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from .catalog import CONFIG_DIR, shipped_names  # CONFIG_DIR: the shipped parameter files
 
@@ -40,6 +47,13 @@ class Quantity(BaseModel):
     source: str | None = None
     estimate: bool = False
     note: str | None = None
+
+    @field_validator("value", mode="before")
+    @classmethod
+    def _not_bool(cls, v: Any) -> Any:
+        if isinstance(v, bool):  # YAML true/false would pass as 1.0/0.0
+            raise ValueError(f"value must be a number, got {v!r}")
+        return v
 
     @model_validator(mode="after")
     def _provenance(self) -> Quantity:
