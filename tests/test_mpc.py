@@ -218,7 +218,9 @@ def test_lane_keeping_60s_random_aero_driver_protocol(vehicle):
     assert s["solves"] == steps and s["failures"] == 0
 
 
-@pytest.mark.parametrize("model,margin", [("linear", 0.5), ("successive", None)])
+@pytest.mark.parametrize(
+    "model,margin", [("linear", 0.5), pytest.param("successive", None, marks=pytest.mark.slow)]
+)
 def test_constraints_hold_at_every_step(vehicle, model, margin):
     """Tight option limits (rate 0.6 rad/s, angle 0.1 rad, torque 2 N m) made active by a
     0.8 m offset and random aero. Rate and angle hold exactly; the felt torque of the plant
