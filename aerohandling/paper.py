@@ -19,7 +19,7 @@ import numpy as np
 from aerohandling.aero_models import fluctuation as fl
 from aerohandling.aero_models.ahmed import load_aero_params
 from aerohandling.aero_models.transient import PrescribedMotion, TransientAeroModel
-from aerohandling.core.files import atomic_write_bytes, atomic_write_text
+from aerohandling.core.files import atomic_write_bytes, atomic_write_text, check_writable_dir
 from aerohandling.core.report import Cell, Page, Text, figure, new_figure, png_bytes, render_page
 from aerohandling.core.report import table as html_table
 from aerohandling.data import data_path
@@ -597,7 +597,7 @@ def run_paper(
             f"--campaign-results {campaign_results}: no summary.json in it (give the output "
             "folder of `aerohandling evaluate`)"
         )
-    out = Path(out)
+    out = check_writable_dir(out, "--out")  # before minutes of figures, not after
     out.mkdir(parents=True, exist_ok=True)
     figures: list[str] = []
     claims: list[Claim] = []

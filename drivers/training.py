@@ -25,14 +25,18 @@ This module imports torch and stable-baselines3 only inside :func:`train`.
 
 from __future__ import annotations
 
+import functools
 import json
+import math
 import os
 import re
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
+
+from aerohandling.core.files import check_writable_dir
 
 from .rl_common import (
     RewardShaping,
@@ -77,6 +81,66 @@ SAC_DEFAULTS: dict[str, Any] = {
     "gradient_steps": 2,
     "learning_starts": 5_000,
 }
+
+
+# SB3 seeds numpy's global generator with seed (seed + the resumed timesteps on --resume)
+SEED_LIMIT = 2**32
+
+
+@functools.cache
+def _hyper_models() -> dict[str, type]:
+    """pydantic models of the hyperparameter values per algorithm (built on first use: the
+    parser imports this module, and pydantic would slow ``--help``)."""
+    from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator
+
+    def _tuple(v: Any) -> Any:
+        return tuple(v) if isinstance(v, list) else v
+
+    class _Hyper(BaseModel):
+        """Hyperparameter values both algorithms share; ``strict`` refuses a bool or a string for
+        a number and a float for a count."""
+
+        model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
+
+        learning_rate: float = Field(3e-4, gt=0)
+        gamma: float = Field(0.99, ge=0, le=1)
+        batch_size: int = Field(256, ge=1)
+
+    class _PPOHyper(_Hyper):
+        n_steps: int = Field(256, ge=1)
+        batch_size: int = Field(2048, ge=2)  # SB3: advantages are normalised per minibatch
+        n_epochs: int = Field(10, ge=1)
+        gae_lambda: float = Field(0.95, ge=0, le=1)
+        clip_range: Annotated[float, Field(gt=0)] | Callable[[float], float] = 0.2
+        ent_coef: float = Field(0.0, ge=0)
+        vf_coef: float = Field(0.5, ge=0)
+        max_grad_norm: float = Field(0.5, gt=0)
+
+    class _SACHyper(_Hyper):
+        buffer_size: int = Field(300_000, ge=1)
+        tau: float = Field(0.005, gt=0, le=1)
+        # JSON gives a list for (n, unit)
+        train_freq: (
+            int | Annotated[tuple[int, Literal["step", "episode"]], BeforeValidator(_tuple)]
+        ) = 1
+        gradient_steps: int = Field(2, ge=-1)  # -1: as many as env-steps collected
+        learning_starts: int = Field(5_000, ge=0)
+
+        @field_validator("train_freq")
+        @classmethod
+        def _freq(cls, v: Any) -> Any:
+            if (v if isinstance(v, int) else v[0]) < 1:
+                raise ValueError("must be >= 1 (steps or episodes between updates)")
+            return v
+
+        @field_validator("gradient_steps")
+        @classmethod
+        def _grad(cls, v: int) -> int:
+            if v == 0:
+                raise ValueError("must be >= 1, or -1 for one per env-step collected")
+            return v
+
+    return {"ppo": _PPOHyper, "sac": _SACHyper}
 
 
 # -- configuration ----------------------------------------------------------------------------
@@ -128,11 +192,40 @@ class TrainConfig:
             raise ValueError(f"threads must be >= 1, got {self.threads}")
         if self.resume is not None and not Path(self.resume).is_file():
             raise ValueError(f"--resume: no checkpoint file {str(self.resume)!r}")
+        seed_max = SEED_LIMIT - 1 - int(self.n_envs)
+        if self.resume is not None:
+            seed_max -= int(self.total_timesteps)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ValueError(f"seed (--seed) must be an int, got {self.seed!r}")
+        if not 0 <= self.seed <= seed_max:
+            raise ValueError(
+                f"seed (--seed) must be within [0, {seed_max}] (numpy seeds below 2**32, less "
+                f"the cars{' and the resumed timesteps' if self.resume else ''}), got {self.seed}"
+            )
+        for name in ("log_std_init",):
+            if not math.isfinite(float(getattr(self, name))):
+                raise ValueError(f"{name} must be finite, got {getattr(self, name)}")
+        for name, v in asdict(self.shaping).items():
+            if not math.isfinite(float(v)):
+                raise ValueError(f"reward shaping {name} (--{name.replace('_', '-')}) must be "
+                                 f"finite, got {v}")  # fmt: skip
         defaults = PPO_DEFAULTS if self.algo == "ppo" else SAC_DEFAULTS
         unknown = sorted(set(self.hyperparameters) - set(defaults))
         if unknown:
             raise ValueError(
                 f"unknown {self.algo} hyperparameter(s) {unknown}; allowed {sorted(defaults)}"
+            )
+        from aerohandling.core.config import validate_mapping
+
+        hp = validate_mapping(
+            {**defaults, **self.hyperparameters},
+            _hyper_models()[self.algo],
+            f"{self.algo} hyperparameters (--hp)",
+        )
+        if self.algo == "ppo" and hp.n_steps * int(self.n_envs) < 2:
+            raise ValueError(
+                f"--hp n_steps={hp.n_steps} x --n-envs {self.n_envs}: PPO needs a rollout of "
+                ">= 2 env-steps"
             )
         opts = self.full_env_options()
         make_config(**opts)  # raises ValueError naming the bad option
@@ -251,6 +344,8 @@ def _build_model(cfg: TrainConfig, env: Any, opts: dict[str, Any], tb: str | Non
         hp["batch_size"] = min(int(hp["batch_size"]), int(hp["n_steps"]) * cfg.n_envs)
     else:
         hp = {**SAC_DEFAULTS, **cfg.hyperparameters}
+        if isinstance(hp["train_freq"], list):  # from JSON: SB3 takes (n, unit) as a tuple
+            hp["train_freq"] = tuple(hp["train_freq"])
     if cfg.lr_schedule == "linear":
         hp["learning_rate"] = linear_schedule(float(hp["learning_rate"]))
     return _algo_class(cfg.algo)(
@@ -286,7 +381,9 @@ def _meta(cfg: TrainConfig, opts: dict[str, Any], threads: int) -> dict[str, Any
     }
 
 
-def _load_for_resume(cfg: TrainConfig, env: Any, tb: str | None):
+def _check_resume(cfg: TrainConfig) -> None:
+    """The checkpoint's own data, before anything is written: an SB3 save of ``cfg.algo``
+    below ``total_timesteps``."""
     from stable_baselines3.common.save_util import load_from_zip_file
 
     try:
@@ -298,6 +395,16 @@ def _load_for_resume(cfg: TrainConfig, env: Any, tb: str | None):
     saved = ((data or {}).get(META_KEY) or {}).get("algo")
     if saved is not None and saved != cfg.algo:
         raise ValueError(f"--resume {cfg.resume}: a {saved} checkpoint, but --algo {cfg.algo}")
+    start = (data or {}).get("num_timesteps")
+    if isinstance(start, int) and int(cfg.total_timesteps) <= start:
+        raise ValueError(
+            f"--resume {cfg.resume}: already at {start} timesteps, not below "
+            f"--timesteps {cfg.total_timesteps}"
+        )
+
+
+def _load_for_resume(cfg: TrainConfig, env: Any, tb: str | None):
+    _check_resume(cfg)
     try:
         model = _algo_class(cfg.algo).load(cfg.resume, env=env, device="cpu", tensorboard_log=tb)
     except (KeyError, ValueError, RuntimeError, AssertionError) as err:
@@ -320,8 +427,15 @@ def train(cfg: TrainConfig, log: Callable[[str], None] | None = None) -> TrainRe
 
     ``total_timesteps`` is rounded up to whole rollouts (:func:`planned_timesteps`: SB3 stops
     only after the rollout that reaches it); the linear schedule ends at 0 on the rounded
-    total. ``log`` gets one line before training starts, saying how many timesteps."""
+    total. ``log`` gets one line before training starts, saying how many timesteps.
+
+    Everything is checked before the first folder or file is made: the configuration
+    (:meth:`TrainConfig.validate`), that ``out_dir`` can be written, the checkpoint to resume
+    and that the model builds on the env."""
     cfg.validate()
+    out = check_writable_dir(cfg.out_dir, "--out")
+    if cfg.resume is not None:
+        _check_resume(cfg)
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
     from aerohandling.core.files import atomic_write_text
@@ -329,8 +443,6 @@ def train(cfg: TrainConfig, log: Callable[[str], None] | None = None) -> TrainRe
     from .rl_components import EvalCallback, TqdmCallback, make_vec_env
 
     threads = set_threads(cfg.threads)
-    out = Path(cfg.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     opts = cfg.full_env_options()
     env = make_vec_env(cfg.n_envs, cfg.seed, opts, cfg.shaping, cfg.groups)
     tb = str(out / "tb") if cfg.tensorboard else None
@@ -352,6 +464,7 @@ def train(cfg: TrainConfig, log: Callable[[str], None] | None = None) -> TrainRe
     if log is not None:
         log(timesteps_text(cfg.algo, planned, cfg.total_timesteps, per_rollout, start, False))
     setattr(model, META_KEY, _meta(cfg, opts, threads))
+    out.mkdir(parents=True, exist_ok=True)  # the first write
     callbacks = [
         CheckpointCallback(
             save_freq=max(cfg.checkpoint_every // cfg.n_envs, 1),

@@ -28,6 +28,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     from .demo import format_figures, run_demo
 
+    if args.speed_kmh is not None and not 3.6 <= args.speed_kmh <= 288.0:
+        raise ValueError(
+            f"--speed-kmh must be within [3.6, 288] km/h (the plant's 1-80 m/s), got "
+            f"{args.speed_kmh:g}"
+        )
     res = run_demo(
         vehicle=args.vehicle,
         speed=None if args.speed_kmh is None else args.speed_kmh / 3.6,
@@ -47,8 +52,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         from aerohandling.evaluation.hil.cli import cmd_ratings
 
         return cmd_ratings(args)
+    from aerohandling.core.files import check_writable_dir
     from aerohandling.evaluation.evaluate import DEFAULT_OUT, evaluate, verdict_table
 
+    check_writable_dir(args.out or DEFAULT_OUT, "--out")  # before the campaign's first run
     exports = tuple(e for e in args.export.split(",") if e) if args.export else ()
     summary = evaluate(
         campaign=args.campaign,
@@ -76,8 +83,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
+    from aerohandling.core.files import check_writable_dir
     from aerohandling.identification import run_identify
 
+    check_writable_dir(args.out, "--out")  # before the fit, not after it
     ident = run_identify(
         args.data, args.model, args.out, max_steps=args.max_steps, progress=not args.no_progress
     )
@@ -149,10 +158,22 @@ def _group(text: str) -> tuple[int, dict[str, object]]:
     return k, dict(key_value(kv) for kv in rest.split(","))
 
 
+def _check_output_file(path: str, what: str) -> None:
+    """A file to be written: not a folder, in a folder that can be written."""
+    from pathlib import Path
+
+    from aerohandling.core.files import check_writable_dir
+
+    if Path(path).is_dir():
+        raise ValueError(f"{what} {path} is a folder: name a file such as {path}/policy.onnx")
+    check_writable_dir(Path(path).parent, f"{what} {path}: the folder")
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     if args.export_onnx or args.policy:
         if not args.export_onnx:
             raise ValueError("--policy only goes with --export-onnx OUT.onnx")
+        _check_output_file(args.export_onnx, "--export-onnx")
         from aerohandling.drivers.onnx_export import main_export
 
         print(main_export(args.export_onnx, args.policy))
@@ -493,15 +514,12 @@ def _add_paper_parser(sub: argparse._SubParsersAction) -> None:
     pp.set_defaults(func=_cmd_paper)
 
 
-def _user_error(err: Exception) -> bool:
-    """Bad input (a file, a name, a value): one line on stderr instead of a traceback.
-    ConfigError, BundleError and PluginError are ValueErrors; a StoreError (a corrupted or
-    foreign results file) exists only once the store module ran."""
-    store = sys.modules.get("aerohandling.evaluation.store")
-    return isinstance(err, ValueError) or (store is not None and isinstance(err, store.StoreError))
-
-
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; the exit code: 0 done, 2 bad input or an environment fault (one line
+    on stderr naming the file, field or value), 130 interrupted, 70 an internal error (a bug:
+    a crash log holds the traceback; ``AEROHANDLING_DEBUG=1`` re-raises it instead)."""
+    from .errors import run_guarded
+
     started = time.perf_counter()
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -509,13 +527,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     args.started = started
-    try:
-        return int(args.func(args))
-    except Exception as err:
-        if not _user_error(err):
-            raise
-        print(f"aerohandling {args.command}: error: {err}", file=sys.stderr)
-        return 2
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # for a crash log
+    return run_guarded(args)
 
 
 if __name__ == "__main__":

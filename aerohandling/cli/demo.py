@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +24,27 @@ class DemoResult:
     figures: dict[str, float]
 
 
+MAX_DURATION = 3600.0  # s: a demo, not a campaign
+MAX_STEP = np.radians(720.0)  # two turns of the wheel, beyond any lock
+
+
+def check_demo(duration: float, step_angle: float, step_time: float = 1.0, ramp: float = 0.1):
+    """ValueError naming the option unless the step is finite, non-zero and within two turns,
+    and the run lasts from the step's end plus the 1 s the final values average over, to
+    :data:`MAX_DURATION` (s)."""
+    shortest = step_time + ramp + 1.0
+    if not (math.isfinite(duration) and shortest <= duration <= MAX_DURATION):
+        raise ValueError(
+            f"--duration must be within [{shortest:g}, {MAX_DURATION:g}] s (the step at "
+            f"{step_time:g} s, then 1 s to settle), got {duration:g}"
+        )
+    if not (math.isfinite(step_angle) and 0 < abs(step_angle) <= MAX_STEP):
+        raise ValueError(
+            f"--step-deg must be non-zero and within +-{np.degrees(MAX_STEP):g} deg, got "
+            f"{np.degrees(step_angle):g}"
+        )
+
+
 def run_demo(
     vehicle: str = "hatchback_c_segment",
     speed: float | None = None,
@@ -32,7 +54,9 @@ def run_demo(
     ramp: float = 0.1,
     dt: float = 0.01,
 ) -> DemoResult:
-    """Simulate the nonlinear plant through a ramped steering-wheel step (rad)."""
+    """Simulate the nonlinear plant through a ramped steering-wheel step (rad) of
+    ``step_angle`` at ``step_time`` (s), ramped over ``ramp`` (s), for ``duration`` (s)."""
+    check_demo(duration, step_angle, step_time, ramp)
     params = load_vehicle(vehicle)
     plant = VehiclePlant(params, 1, PlantOptions(speed=speed, dt=dt))
     U = plant.speed

@@ -409,6 +409,12 @@ def session_env_options(spec: SessionSpec, configuration: str) -> dict[str, Any]
     return opts
 
 
+def check_rater(rater: str) -> None:
+    """ValueError naming ``--rater`` unless it is a non-empty name without spaces."""
+    if not rater or any(c.isspace() for c in rater):
+        raise ValueError(f"--rater must be a non-empty name without spaces, got {rater!r}")
+
+
 def run_session(
     spec: SessionSpec,
     out: str | Path = DEFAULT_OUT,
@@ -431,8 +437,7 @@ def run_session(
 
     from .timing import Pacer
 
-    if not rater or any(c.isspace() for c in rater):
-        raise ValueError(f"rater must be a non-empty name without spaces, got {rater!r}")
+    check_rater(rater)
     kind = driver
     seed = spec.seed if seed is None else int(seed)
     trials = make_schedule(spec, seed)

@@ -153,9 +153,11 @@ def cmd_drive(args: argparse.Namespace) -> int:
     import dataclasses
     import secrets
 
-    from aerohandling.core.config import file_sha256
+    from aerohandling.core.config import file_sha256, validate_mapping
+    from aerohandling.core.files import check_writable_dir
+    from aerohandling.envs.lane_keep import SEED_LIMIT
 
-    from .app import DriveOptions, run_session
+    from .app import DriveOptions, check_rater, run_session
     from .script import load_script, script_path
     from .session import SessionSpec, load_session
 
@@ -180,6 +182,8 @@ def cmd_drive(args: argparse.Namespace) -> int:
         fov_deg=args.fov_deg,
     )
     out = Path(args.out) if args.out else DEFAULT_OUT
+    if args.seed is not None and args.seed >= SEED_LIMIT:
+        raise ValueError(f"--seed must be below 2**63 (seeds are stored as int64), got {args.seed}")
     script = load_script(args.script) if args.script else None
     if script is None and (args.realtime or args.window):
         raise ValueError("--realtime and --window go with --script")
@@ -191,19 +195,21 @@ def cmd_drive(args: argparse.Namespace) -> int:
         env = dict(args.env_option or [])
         env["action_mode"] = args.action_mode
         seed = args.seed if args.seed is not None else secrets.randbelow(2**31 - 1)
-        spec = SessionSpec(
-            name="free_drive",
-            seed=seed,
-            reference=args.configuration,
-            configurations=[args.configuration],
-            repetitions=1,
-            duration=args.duration,
-            scenario=args.scenario,
-            env=env,
-            blind=False,
-            rate=args.rate,
-            seeds=[seed],
-        )
+        free = {
+            "name": "free_drive",
+            "seed": seed,
+            "reference": args.configuration,
+            "configurations": [args.configuration],
+            "repetitions": 1,
+            "duration": args.duration,
+            "scenario": args.scenario,
+            "env": env,
+            "blind": False,
+            "rate": args.rate,
+            "seeds": [seed],
+        }
+        source = "free drive (--configuration, --duration, --env-option)"
+        spec = validate_mapping(free, SessionSpec, source)
     rater = args.rater or "anonymous"
     driver, extra, injector = "human", None, None
     if script is not None:
@@ -223,7 +229,9 @@ def cmd_drive(args: argparse.Namespace) -> int:
         print(f"script {path} ({script.input}): {'window' if args.window else 'no window'}, {pace}")
     from .session import is_balanced, make_schedule
 
+    check_rater(rater)
     trials = make_schedule(spec, seed)
+    check_writable_dir(out, "--out")  # everything is checked: the store may be made now
     if session:
         print(
             f"session {spec.name}: {len(trials)} runs ({spec.repetitions} blocks x "

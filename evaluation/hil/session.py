@@ -39,7 +39,7 @@ from __future__ import annotations
 import string
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
@@ -52,6 +52,7 @@ from aerohandling.core.config import (
     validate_mapping,
 )
 from aerohandling.envs.config import CONFIGURATIONS, make_config
+from aerohandling.envs.lane_keep import SEED_LIMIT
 from aerohandling.envs.scenarios import SCENARIOS
 from aerohandling.evaluation.campaign import (
     ATTRIBUTES,
@@ -73,7 +74,7 @@ class SessionSpec(BaseModel):
 
     name: str = Field(min_length=1, max_length=100)
     description: str = ""
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, lt=SEED_LIMIT)
     # folder that relative configuration and vehicle paths are taken from; load_session sets
     # the session file's folder; None: the working directory
     base_dir: str | None = None
@@ -88,7 +89,7 @@ class SessionSpec(BaseModel):
     blind: bool = True
     rate: bool = True
     paired_seeds: bool = True
-    seeds: list[int] | None = None
+    seeds: list[Annotated[int, Field(ge=0, lt=SEED_LIMIT)]] | None = None  # env seeds: int64
     on_departure: Literal["continue", "end"] = "continue"
     # attribute -> metric names correlated with its ratings (default: the registry's metrics
     # of that attribute on any run)
