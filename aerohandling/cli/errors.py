@@ -78,6 +78,14 @@ def _out(args: argparse.Namespace) -> str:
     return str(Path("results") / "default")
 
 
+def _target(args: argparse.Namespace) -> str:
+    """What the command writes, as the user named it (an OSError on an open file has no
+    file name)."""
+    if args.command == "train" and getattr(args, "export_onnx", None):
+        return f"--export-onnx {args.export_onnx}"
+    return f"--out {_out(args)}"
+
+
 def _store(args: argparse.Namespace) -> str:
     base = Path(_out(args))
     if args.command == "paper":
@@ -126,7 +134,7 @@ def os_message(err: OSError, args: argparse.Namespace) -> str:
     """An OSError as what went wrong, where (its file, else the command's output folder) and
     what to do."""
     path = err.filename if err.filename is not None else None
-    where = str(path) if path is not None else f"--out {_out(args)}"
+    where = str(path) if path is not None else _target(args)
     if err.filename2 is not None:
         where = f"{err.filename} -> {err.filename2}"
     reason = err.strerror or type(err).__name__

@@ -88,6 +88,8 @@ class DriveOptions:
         from aerohandling.envs.viewer import check_size
 
         check_size(self.size)
+        if not 0.0 <= self.deadzone < 1.0:
+            raise ValueError(f"--deadzone must be within [0, 1) of the axis, got {self.deadzone}")
 
 
 @dataclass

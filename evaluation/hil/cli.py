@@ -60,16 +60,24 @@ def add_drive_parser(sub: argparse._SubParsersAction) -> None:
     free = dr.add_argument_group("free drive (no --session; the configuration is shown)")
     free.add_argument(
         "--configuration",
-        default="baseline",
+        default=None,
         metavar="NAME|FILE.yaml",
         help=f"aero configuration: one of {', '.join(CONFIGURATIONS)}, or a configuration file "
         "(docs/extending.md); default baseline",
     )
     free.add_argument(
-        "--scenario", choices=[s for s in SCENARIOS if s != "weave"], default="straight"
+        "--scenario",
+        choices=[s for s in SCENARIOS if s != "weave"],
+        default=None,
+        help="(default straight)",
     )
-    free.add_argument("--duration", type=positive, default=60.0, help="seconds (default 60)")
-    free.add_argument("--action-mode", choices=("angle_rate", "torque"), default="angle_rate")
+    free.add_argument("--duration", type=positive, default=None, help="seconds (default 60)")
+    free.add_argument(
+        "--action-mode",
+        choices=("angle_rate", "torque"),
+        default=None,
+        help="(default angle_rate)",
+    )
     free.add_argument("--rate", action="store_true", help="show the rating form after the run")
     free.add_argument(
         "--env-option",
@@ -188,21 +196,36 @@ def cmd_drive(args: argparse.Namespace) -> int:
     if script is None and (args.realtime or args.window):
         raise ValueError("--realtime and --window go with --script")
     session = args.session or (script.session if script else None)
+    free_only = {
+        "--configuration": args.configuration,
+        "--scenario": args.scenario,
+        "--duration": args.duration,
+        "--action-mode": args.action_mode,
+        "--env-option": args.env_option,
+        "--rate": args.rate or None,
+    }
     if session:
+        given = [k for k, v in free_only.items() if v is not None]
+        if given:  # a session file sets these; ignoring them silently would mislead
+            raise ValueError(
+                f"{', '.join(given)} go with a free drive; the session {session} sets the "
+                "configurations, scenario, duration and env options itself"
+            )
         spec = load_session(session)
         seed = args.seed
     else:
         env = dict(args.env_option or [])
-        env["action_mode"] = args.action_mode
+        env["action_mode"] = args.action_mode or "angle_rate"
+        configuration = args.configuration or "baseline"
         seed = args.seed if args.seed is not None else secrets.randbelow(2**31 - 1)
         free = {
             "name": "free_drive",
             "seed": seed,
-            "reference": args.configuration,
-            "configurations": [args.configuration],
+            "reference": configuration,
+            "configurations": [configuration],
             "repetitions": 1,
-            "duration": args.duration,
-            "scenario": args.scenario,
+            "duration": 60.0 if args.duration is None else args.duration,
+            "scenario": args.scenario or "straight",
             "env": env,
             "blind": False,
             "rate": args.rate,
