@@ -438,7 +438,7 @@ def train(cfg: TrainConfig, log: Callable[[str], None] | None = None) -> TrainRe
         _check_resume(cfg)
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
-    from aerohandling.core.files import atomic_write_text
+    from aerohandling.core.files import atomic_write, atomic_write_text
 
     from .rl_components import EvalCallback, TqdmCallback, make_vec_env
 
@@ -490,7 +490,8 @@ def train(cfg: TrainConfig, log: Callable[[str], None] | None = None) -> TrainRe
     wall = time.perf_counter() - t0
     getattr(model, META_KEY)["timesteps"] = int(model.num_timesteps)
     final = out / "final.zip"
-    model.save(final)
+    # atomically: a kill while saving must not leave a broken policy over the last good one
+    atomic_write(final, lambda fh: model.save(fh), binary=True)
     history: list[dict[str, float]] = []
     if evaluator is not None:
         if not evaluator.history or evaluator.history[-1]["timesteps"] != model.num_timesteps:

@@ -16,6 +16,7 @@ import shlex
 import sqlite3
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -330,14 +331,20 @@ def test_interrupted_training_names_the_checkpoint_to_resume(world, monkeypatch,
     def train(cfg, log=None):
         ckpt = Path(cfg.out_dir) / "checkpoints"
         ckpt.mkdir(parents=True)
-        for steps in (256, 1024, 512):
-            (ckpt / f"ckpt_{steps}_steps.zip").write_bytes(b"")
+        for steps in (256, 512):
+            with zipfile.ZipFile(ckpt / f"ckpt_{steps}_steps.zip", "w") as z:
+                z.writestr("data", "{}")
+        (ckpt / "ckpt_768_steps.zip").write_bytes(b"PK\x03\x04 cut short by Ctrl-C")
         raise KeyboardInterrupt
 
     monkeypatch.setattr(training, "train", train)
     rc, err, _ = _run(["train", "--out", "run", "--no-progress"], capsys)
     assert rc == 130 and "Traceback" not in err
-    assert "continue with --resume run/checkpoints/ckpt_1024_steps.zip" in err
+    # the newest whole checkpoint, not the one the interrupt cut short
+    assert "continue with --resume run/checkpoints/ckpt_512_steps.zip" in err
+    monkeypatch.setattr(training, "train", lambda cfg, log=None: _raise(KeyboardInterrupt()))
+    rc, err, _ = _run(["train", "--out", "other", "--no-progress"], capsys)
+    assert rc == 130 and "no checkpoint was written yet" in err
 
 
 def _raise(exc: BaseException):

@@ -201,13 +201,23 @@ def interrupted_hint(args: argparse.Namespace) -> str:
 
 
 def latest_checkpoint(folder: Path) -> Path | None:
-    """The checkpoint with the most steps in ``folder`` (``ckpt_<steps>_steps.zip``)."""
-    best: tuple[int, Path] | None = None
+    """The whole checkpoint with the most steps in ``folder`` (``ckpt_<steps>_steps.zip``):
+    SB3 writes checkpoints in place, so the one Ctrl-C cut short is passed over."""
+    import zipfile
+
+    found = []
     for p in folder.glob("ckpt_*_steps.zip"):
         steps = p.stem.removeprefix("ckpt_").removesuffix("_steps")
-        if steps.isdigit() and (best is None or int(steps) > best[0]):
-            best = (int(steps), p)
-    return None if best is None else best[1]
+        if steps.isdigit():
+            found.append((int(steps), p))
+    for _, p in sorted(found, reverse=True):
+        try:
+            with zipfile.ZipFile(p) as z:
+                if "data" in z.namelist() and z.testzip() is None:
+                    return p
+        except (OSError, zipfile.BadZipFile):
+            continue
+    return None
 
 
 # -- bugs ------------------------------------------------------------------------------------------
