@@ -202,9 +202,21 @@ class TrainConfig:
                 f"seed (--seed) must be within [0, {seed_max}] (numpy seeds below 2**32, less "
                 f"the cars{' and the resumed timesteps' if self.resume else ''}), got {self.seed}"
             )
-        for name in ("log_std_init",):
-            if not math.isfinite(float(getattr(self, name))):
-                raise ValueError(f"{name} must be finite, got {getattr(self, name)}")
+        if not math.isfinite(float(self.log_std_init)):
+            raise ValueError(
+                f"log_std_init (--log-std-init) must be finite, got {self.log_std_init}"
+            )
+        if not (math.isfinite(self.eval_duration) and self.eval_duration > 0):
+            raise ValueError(
+                f"eval_duration must be a finite number of s > 0, got {self.eval_duration}"
+            )
+        if self.eval_every and not self.eval_seeds:
+            raise ValueError("eval_seeds: held-out evaluation needs at least one seed")
+        from aerohandling.envs.lane_keep import seed_int
+
+        bad = [s for s in self.eval_seeds if not seed_int(s)]
+        if bad:
+            raise ValueError(f"eval_seeds must be ints in [0, 2**63), got {bad}")
         for name, v in asdict(self.shaping).items():
             if not math.isfinite(float(v)):
                 raise ValueError(f"reward shaping {name} (--{name.replace('_', '-')}) must be "

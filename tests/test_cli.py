@@ -146,3 +146,11 @@ def test_version_has_one_source() -> None:
         text=True,
     ).stdout
     assert out == f"aerohandling {aerohandling.__version__}\n"
+
+
+def test_module_entry_point_is_the_console_script() -> None:
+    import aerohandling
+
+    r = subprocess.run([sys.executable, "-m", "aerohandling.cli", "--version"],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0 and r.stdout == f"aerohandling {aerohandling.__version__}\n"

@@ -435,3 +435,28 @@ def test_a_bug_in_a_fresh_interpreter(world):
     assert "Traceback (most recent call last)" in text and "1 / 0" in text
     after = snapshot(world / "out")
     assert {k: after[k] for k in before} == before
+
+
+def test_a_store_on_a_read_only_file_system_is_refused_untouched(world, capsys):
+    """Earlier results behind a read-only bind mount: every command that would write there
+    says so before it opens the store."""
+    src, ro = world / "src", world / "ro_view"
+    assert main(["drive", "--script", "demo", "--out", str(src)]) == 0
+    capsys.readouterr()
+    ro.mkdir()
+    r = subprocess.run(["mount", "--bind", str(src), str(ro)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot bind-mount here: {r.stderr.strip()}")
+    try:
+        r = subprocess.run(["mount", "-o", "remount,ro,bind", str(ro)], capture_output=True)
+        if r.returncode != 0:
+            pytest.skip("cannot remount read-only here")
+        before = snapshot(src)
+        for argv in (["evaluate", "--ratings"], ["drive", "--script", "demo"],
+                     ["evaluate", "--campaign", "c.yaml", "--backend", "inline"]):  # fmt: skip
+            rc, err, _ = _run([*argv, "--out", str(ro)], capsys)
+            assert rc == 2 and err.count("\n") == 1, err
+            assert f"--out {ro}" in err and "Read-only file system" in err, err
+        assert snapshot(src) == before
+    finally:
+        subprocess.run(["umount", str(ro)], check=True)

@@ -293,9 +293,13 @@ def add_ratings_arguments(ev: argparse.ArgumentParser) -> None:
 
 
 def cmd_ratings(args: argparse.Namespace) -> int:
+    from aerohandling.core.files import check_writable_dir
+
     from .analysis import ratings_text, write_ratings_report
 
     out = Path(args.out) if args.out else DEFAULT_OUT
+    if (out / "results.sqlite").is_file():  # else the report says there is no store
+        check_writable_dir(out, "--out")  # ratings.json and ratings.html go beside it
     summary = write_ratings_report(out, args.session, args.reference)
     print(ratings_text(summary))
     print(f"wrote {out}/ratings.json, {out}/ratings.html")
