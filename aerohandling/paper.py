@@ -577,6 +577,20 @@ def _track_campaign(reduced: bool):
     return type(spec).model_validate(data)
 
 
+def _read_summary(path: Path) -> dict[str, Any]:
+    """An ``aerohandling evaluate`` summary.json, or ValueError naming the file."""
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"--campaign-results: {path} is not a JSON summary ({err})") from None
+    if not isinstance(summary, dict) or "campaign" not in summary:
+        raise ValueError(
+            f"--campaign-results: {path} is not the summary.json of `aerohandling evaluate` "
+            "(no 'campaign' in it)"
+        )
+    return summary
+
+
 def run_paper(
     out: str | Path,
     reduced: bool = False,
@@ -597,6 +611,7 @@ def run_paper(
             f"--campaign-results {campaign_results}: no summary.json in it (give the output "
             "folder of `aerohandling evaluate`)"
         )
+    given = None if found is None else _read_summary(found)
     out = check_writable_dir(out, "--out")  # before minutes of figures, not after
     out.mkdir(parents=True, exist_ok=True)
     figures: list[str] = []
@@ -610,8 +625,8 @@ def run_paper(
             claims += c
             bar.update()
         bar.set_postfix_str("track test", refresh=True)
-        if found is not None:
-            summary = json.loads(found.read_text())
+        if given is not None:
+            summary = given
         else:
             from aerohandling.evaluation.evaluate import evaluate
 

@@ -404,10 +404,14 @@ def _check_resume(cfg: TrainConfig) -> None:
         raise ValueError(
             f"--resume {cfg.resume}: not a stable-baselines3 checkpoint ({err})"
         ) from None
-    saved = ((data or {}).get(META_KEY) or {}).get("algo")
+    if not data or "policy_class" not in data:
+        raise ValueError(
+            f"--resume {cfg.resume}: not a stable-baselines3 checkpoint (no model data)"
+        )
+    saved = (data.get(META_KEY) or {}).get("algo")
     if saved is not None and saved != cfg.algo:
         raise ValueError(f"--resume {cfg.resume}: a {saved} checkpoint, but --algo {cfg.algo}")
-    start = (data or {}).get("num_timesteps")
+    start = data.get("num_timesteps")
     if isinstance(start, int) and int(cfg.total_timesteps) <= start:
         raise ValueError(
             f"--resume {cfg.resume}: already at {start} timesteps, not below "

@@ -38,7 +38,8 @@ CAMPAIGN = {
 
 # (id, command line, words the message must hold). {out}: an existing output folder with
 # files in it; {dir}: another folder; {file}: a text file; {ro}: a read-only file system;
-# {bundle}: a good measurement bundle; {campaign}: a good campaign file
+# {bundle}: a good measurement bundle; {campaign}: a good campaign file; {bin}: not UTF-8;
+# {empty}: an empty file; {zip}: a zip that is no policy; {garbage}: summary.json not JSON
 CASES = [
     # train
     ("train-n-envs-0", "train --n-envs 0 --out {out}", ["--n-envs", "got 0"]),
@@ -140,6 +141,21 @@ CASES = [
     ("evaluate-ratings-no-store", "evaluate --ratings --out {out}",
      ["results.sqlite", "no results"]),
     ("evaluate-ratings-out-file", "evaluate --ratings --out {file}", ["f.txt", "no results"]),
+    # files that are not what they claim to be
+    ("evaluate-campaign-not-utf8", "evaluate --campaign {bin} --out {out}", ["bin.yaml", "UTF-8"]),
+    ("evaluate-campaign-empty", "evaluate --campaign {empty} --out {out}",
+     ["empty.yaml", "mapping"]),
+    ("drive-session-empty", "drive --session {empty} --out {out}", ["empty.yaml", "mapping"]),
+    ("drive-script-not-utf8", "drive --script {bin} --out {out}", ["bin.yaml", "UTF-8"]),
+    ("demo-vehicle-not-utf8", "demo --vehicle {bin}", ["bin.yaml", "UTF-8"]),
+    ("train-resume-foreign-zip", "train --resume {zip} --out {out}",
+     ["--resume", "x.zip", "not a"]),
+    ("train-policy-not-zip", "train --export-onnx {out}/p.onnx --policy {bin}",
+     ["bin.yaml", "policy"]),
+    ("train-policy-foreign-zip", "train --export-onnx {out}/p.onnx --policy {zip}",
+     ["x.zip", "policy"]),
+    ("paper-results-not-json", "paper --out {out} --campaign-results {garbage}",
+     ["--campaign-results", "summary.json", "not a JSON"]),
 ]  # fmt: skip
 
 
@@ -180,6 +196,12 @@ def world(tmp_path, monkeypatch):
     (tmp_path / "d" / "keep.txt").write_text("x\n")
     (tmp_path / "f.txt").write_text("a text file\n")
     (tmp_path / "c.yaml").write_text(yaml.safe_dump(CAMPAIGN))
+    (tmp_path / "bin.yaml").write_bytes(b"name: \xff\xfe bad\n")
+    (tmp_path / "empty.yaml").write_text("")
+    with zipfile.ZipFile(tmp_path / "x.zip", "w") as z:
+        z.writestr("readme.txt", "not a policy")
+    (tmp_path / "g").mkdir()
+    (tmp_path / "g" / "summary.json").write_text("not json\n")
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.delenv("AEROHANDLING_DEBUG", raising=False)
@@ -202,7 +224,9 @@ def test_bad_command_line_is_one_message_and_changes_nothing(
     if "{ro}" in command and ro is None:
         pytest.skip(why)
     paths = {"out": world / "out", "dir": world / "d", "file": world / "f.txt", "ro": ro,
-             "bundle": BUNDLE, "campaign": world / "c.yaml"}  # fmt: skip
+             "bundle": BUNDLE, "campaign": world / "c.yaml", "bin": world / "bin.yaml",
+             "empty": world / "empty.yaml", "zip": world / "x.zip",
+             "garbage": world / "g"}  # fmt: skip
     argv = shlex.split(command.format(**{k: str(v) for k, v in paths.items()}))
     before = snapshot(world, *([ro] if ro else []))
     rc, err, by_argparse = _run(argv, capsys)

@@ -144,6 +144,8 @@ def read_yaml(path: str | Path) -> Any:
             return yaml.safe_load(fh)
     except yaml.YAMLError as err:
         raise ConfigError(f"{p}: not valid YAML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{p}: not UTF-8 text (byte {err.start}); save it as UTF-8") from None
 
 
 def load_config(path: str | Path, model: type[M]) -> M:
