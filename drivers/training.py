@@ -420,7 +420,7 @@ def _check_resume(cfg: TrainConfig) -> None:
 
 
 def _load_for_resume(cfg: TrainConfig, env: Any, tb: str | None):
-    _check_resume(cfg)
+    """The checkpoint on ``env`` (:func:`train` ran :func:`_check_resume` first)."""
     try:
         model = _algo_class(cfg.algo).load(cfg.resume, env=env, device="cpu", tensorboard_log=tb)
     except (KeyError, ValueError, RuntimeError, AssertionError) as err:
