@@ -484,3 +484,17 @@ def test_a_store_on_a_read_only_file_system_is_refused_untouched(world, capsys):
         assert snapshot(src) == before
     finally:
         subprocess.run(["umount", str(ro)], check=True)
+
+
+def test_a_bug_while_parsing_is_reported_too(world, monkeypatch, capsys):
+    import aerohandling.cli as cli
+
+    def broken_parser():
+        raise AttributeError("no such option table")
+
+    monkeypatch.setattr(cli, "build_parser", broken_parser)
+    rc, err, _ = _run(["demo"], capsys)
+    assert rc == 70 and err.count("\n") == 1 and "Traceback" not in err, err
+    assert err.startswith("aerohandling: internal error (AttributeError: no such option table)")
+    (log,) = (world / "cache" / "aerohandling" / "logs").glob("crash-*.log")
+    assert "command: aerohandling demo" in log.read_text()

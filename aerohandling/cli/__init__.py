@@ -520,16 +520,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; the exit code: 0 done, 2 bad input or an environment fault (one line
     on stderr naming the file, field or value), 130 interrupted, 70 an internal error (a bug:
     a crash log holds the traceback; ``AEROHANDLING_DEBUG=1`` re-raises it instead)."""
-    from .errors import run_guarded
+    from .errors import run_guarded, startup_failed
 
     started = time.perf_counter()
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    given = list(sys.argv[1:] if argv is None else argv)  # for a crash log
+    try:
+        parser = build_parser()
+        args = parser.parse_args(given)
+    except (Exception, KeyboardInterrupt) as err:  # SystemExit (usage, --help) goes through
+        return startup_failed(err, given)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
     args.started = started
-    args.argv = list(sys.argv[1:] if argv is None else argv)  # for a crash log
+    args.argv = given
     return run_guarded(args)
 
 

@@ -17,11 +17,8 @@ from __future__ import annotations
 import argparse
 import errno
 import os
-import platform
 import sys
-import tempfile
 import time
-import traceback
 from pathlib import Path
 
 EXIT_USER = 2
@@ -55,7 +52,19 @@ def run_guarded(args: argparse.Namespace) -> int:
 
 def _say(cmd: str, text: str) -> None:
     line = " ".join(text.split())  # one line: multi-line messages (field lists) joined
-    print(f"aerohandling {cmd}: {line}", file=sys.stderr, flush=True)
+    print(f"aerohandling{' ' + cmd if cmd else ''}: {line}", file=sys.stderr, flush=True)
+
+
+def startup_failed(err: BaseException, argv: list[str]) -> int:
+    """A failure while the parser is built or parses (Ctrl-C, or a bug: there is no
+    command yet to blame bad input on)."""
+    args = argparse.Namespace(command="", argv=argv)
+    if isinstance(err, KeyboardInterrupt):
+        _say("", "interrupted; nothing was started")
+        return EXIT_INTERRUPTED
+    if os.environ.get(DEBUG_ENV, "") not in ("", "0"):
+        raise err
+    return _internal_error("", err, args)
 
 
 def _silence_stdout() -> None:
@@ -244,6 +253,8 @@ def crash_log_dir() -> Path:
 def write_crash_log(cmd: str, text: str) -> Path | None:
     """Write ``text`` to a new crash log (the cache folder, else the temp dir); None when
     neither can be written."""
+    import tempfile
+
     from aerohandling.core.files import atomic_write_text
 
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
@@ -257,6 +268,9 @@ def write_crash_log(cmd: str, text: str) -> Path | None:
 
 
 def _internal_error(cmd: str, err: Exception, args: argparse.Namespace) -> int:
+    import platform
+    import traceback
+
     from aerohandling import __version__
 
     argv = getattr(args, "argv", None)
