@@ -137,6 +137,8 @@ def validate_mapping(data: Any, model: type[M], source: str) -> M:
 
 def read_yaml(path: str | Path) -> Any:
     p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"{p} is a folder: give a YAML file")
     if not p.is_file():
         raise ConfigError(f"{p}: file not found")
     try:
@@ -175,6 +177,8 @@ def shipped_file(name_or_path: str | os.PathLike, folder: str, what: str) -> Pat
             f"unknown {what} {p.name!r}: not a file, and the shipped {what}s "
             f"(configs/{folder}/) are {names}"
         )
+    if p.is_dir():
+        raise ConfigError(f"{p} is a folder: give a {what} file (or a shipped {what}: {names})")
     raise ConfigError(f"{p}: file not found (or give a shipped {what}: {names})")
 
 
