@@ -379,7 +379,7 @@ def test_a_full_disk_during_a_drive_session(world, capsys):
     """A real full disk: a tmpfs too small for the session's store and traces."""
     full = world / "full"
     full.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=128k", "tmpfs", str(full)],
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(full)],
                        capture_output=True, text=True)  # fmt: skip
     if r.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()}")
