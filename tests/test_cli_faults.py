@@ -393,7 +393,17 @@ def test_a_full_disk_during_a_drive_session(world, capsys):
         assert "No space left on device" in last or "disk is full" in last, err
         assert (full / "s" / "keep.txt").read_text() == "earlier\n"
     finally:
-        subprocess.run(["umount", str(full)], check=True)
+        _umount(full)
+
+
+def _umount(path: Path) -> None:
+    """Unmount ``path``; a store that failed half-open may still hold a file there until it
+    is collected, so collect first, and detach lazily if it is still busy."""
+    import gc
+
+    gc.collect()
+    if subprocess.run(["umount", str(path)], capture_output=True).returncode != 0:
+        subprocess.run(["umount", "-l", str(path)], check=True)
 
 
 # -- in a fresh interpreter: a real Ctrl-C and a real bug -------------------------------------
