@@ -112,9 +112,7 @@ def _add_identify(sub: argparse._SubParsersAction) -> None:
     ident.add_argument("data", help="bundle NAME.csv or NAME.csv.gz (sidecar NAME.json beside it)")
     ident.add_argument("--model", required=True, choices=list(MODELS), help="base model")
     ident.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
-    ident.add_argument(
-        "--max-steps", type=int_at_least(0), default=8, help="most effects to add (default 8)"
-    )
+    ident.add_argument("--max-steps", type=int, default=8, help="most effects to add (default 8)")
     _add_no_progress(ident)
     ident.set_defaults(func=_cmd_identify)
 
