@@ -9,7 +9,8 @@
 - A verdict per attribute from the metric declared for it before the run: ``unchanged``
   whenever the CI contains zero; otherwise ``improved`` or ``worse`` by the metric's
   direction. Identical configurations give a zero change in every resample, hence
-  ``unchanged`` on every attribute.
+  ``unchanged`` on every attribute. A declared verdict that has no seed with finite values
+  of both configurations is ``inconclusive`` with its ``reason``, never left out.
 
 Resampling uses a fixed seed, so the same store gives the same numbers.
 """
@@ -65,6 +66,7 @@ class Verdict:
     mean: float = float("nan")
     difference: float = float("nan")
     difference_ci95: tuple[float, float] = (float("nan"), float("nan"))
+    reason: str = ""  # why an 'inconclusive' verdict could not be decided
 
 
 def _rng() -> np.random.Generator:
@@ -118,7 +120,9 @@ def paired_relative_change(
 
 
 def decide(metric: str, lo: float, hi: float) -> str:
-    if not (np.isfinite(lo) and np.isfinite(hi)) or lo <= 0.0 <= hi:
+    if not (np.isfinite(lo) and np.isfinite(hi)):  # e.g. a reference mean of 0: no interval
+        return "inconclusive"
+    if lo <= 0.0 <= hi:
         return "unchanged"
     lower_better = get_metric(metric).lower_is_better
     decreased = hi < 0.0
@@ -172,19 +176,29 @@ def summarise(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
                 ref = table.get((spec.reference, drv, vs.scenario, vs.metric), {})
                 cur = table.get((cfg, drv, vs.scenario, vs.metric), {})
                 seeds = sorted(set(ref) & set(cur))
-                if not seeds:
-                    continue
                 x, y = np.array([ref[s] for s in seeds]), np.array([cur[s] for s in seeds])
-                change, lo, hi = paired_relative_change(x, y, spec.bootstrap, spec.confidence)
                 ok = np.isfinite(x) & np.isfinite(y)
+                if not ok.any():  # declared, so reported: never silently dropped
+                    verdicts.append(
+                        _inconclusive(attr, cfg, spec.reference, drv, vs, len(seeds), ref, cur)
+                    )
+                    continue
+                change, lo, hi = paired_relative_change(x, y, spec.bootstrap, spec.confidence)
                 diff, dlo, dhi = mean_ci(y[ok] - x[ok], spec.bootstrap, spec.confidence)
+                verdict = decide(vs.metric, lo, hi)
+                reason = (
+                    f"the relative change of {vs.metric} has no finite interval (the "
+                    f"reference mean {np.mean(x[ok]):.3g} is too close to zero)"
+                    if verdict == "inconclusive"
+                    else ""
+                )
                 verdicts.append(
                     Verdict(
                         attr,
                         cfg,
                         spec.reference,
                         drv,
-                        decide(vs.metric, lo, hi),
+                        verdict,
                         vs.metric,
                         change,
                         (lo, hi),
@@ -195,6 +209,7 @@ def summarise(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
                         float(np.mean(y[ok])) if ok.any() else float("nan"),
                         diff,
                         (dlo, dhi),
+                        reason=reason,
                     )
                 )
     claims = []
@@ -205,6 +220,22 @@ def summarise(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
                 row[v.driver] = v.verdict
         claims.append(row)
     return {"metrics": summaries, "verdicts": verdicts, "claims": claims}
+
+
+def _inconclusive(attr, cfg, reference, drv, vs, n_pairs, ref, cur) -> Verdict:
+    if not ref or not cur:
+        which = " and ".join(c for c, t in ((reference, ref), (cfg, cur)) if not t)
+        reason = f"no stored value of {vs.metric} for {which} ({drv}, {vs.scenario})"
+    elif not n_pairs:
+        reason = f"no seed run with both {reference} and {cfg} ({drv}, {vs.scenario})"
+    else:
+        reason = (
+            f"{vs.metric} is not finite on any of the {n_pairs} paired seeds (see the runs' "
+            "metric_errors in the store)"
+        )
+    nan2 = (float("nan"), float("nan"))
+    return Verdict(attr, cfg, reference, drv, "inconclusive", vs.metric, float("nan"), nan2,
+                   vs.scenario, 0, get_metric(vs.metric).unit, reason=reason)  # fmt: skip
 
 
 def claim_drivers(claims: list[dict[str, Any]]) -> list[str]:

@@ -88,12 +88,22 @@ def test_statistics_closed_form():
     assert ch == pytest.approx(-0.2) and hi < 0
     assert decide("yaw_rate_rms", lo, hi) == "improved"
     assert decide("yaw_linearity_index", lo, hi) == "worse"  # higher is better there
+    # a reference mean of zero: no relative interval, so no verdict either way
+    ch, lo, hi = paired_relative_change(np.array([-1.0, 1.0, -2.0, 2.0]), ref[:4], 2000, 0.95)
+    assert np.isnan([ch, lo, hi]).all()
+    assert decide("yaw_rate_rms", lo, hi) == "inconclusive"
 
 
 def test_campaign_verdicts_store_and_resume(tmp_path):
     out = tmp_path / "run"
     s1 = evaluate(_spec(), out, backend="inline", progress=False)
-    assert s1["run_counts"] == {"total": 12, "skipped": 0, "ran": 12, "terminated": 0}
+    assert s1["run_counts"] == {
+        "total": 12,
+        "skipped": 0,
+        "ran": 12,
+        "terminated": 0,
+        "regenerated": 0,
+    }
     doc = json.loads((out / "summary.json").read_text())
     assert doc["format"] == "aerohandling-evaluation/1" and doc["seeds"] == 3
     verdicts = {v["attribute"]: v for v in doc["verdicts"]}
@@ -193,6 +203,7 @@ def test_pool_backend_equals_inline(tmp_path):
     assert a["metrics"] == b["metrics"] and a["verdicts"] == b["verdicts"]
 
 
+@pytest.mark.slow  # Ray start-up; the pool backend's equality test is the reduced variant
 def test_ray_backend_on_a_local_instance(tmp_path):
     pytest.importorskip("ray")
     spec = _spec(seeds=2, scenarios={"straight": {"scenario": "straight", "duration": 4.0}})

@@ -21,7 +21,14 @@ from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import yaml
-from pydantic import AfterValidator, BaseModel, ConfigDict, ValidationError, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from .catalog import CONFIG_DIR, shipped_names  # CONFIG_DIR: the shipped parameter files
 
@@ -40,6 +47,13 @@ class Quantity(BaseModel):
     source: str | None = None
     estimate: bool = False
     note: str | None = None
+
+    @field_validator("value", mode="before")
+    @classmethod
+    def _not_bool(cls, v: Any) -> Any:
+        if isinstance(v, bool):  # YAML true/false would pass as 1.0/0.0
+            raise ValueError(f"value must be a number, got {v!r}")
+        return v
 
     @model_validator(mode="after")
     def _provenance(self) -> Quantity:
@@ -112,7 +126,7 @@ M = TypeVar("M", bound=BaseModel)
 def format_validation_error(err: ValidationError, source: str) -> str:
     lines = [f"{source}: invalid parameters"]
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"]) or "<root>"
+        loc = ".".join(str(p) for p in e["loc"])
         msg = e["msg"].removeprefix("Value error, ")
         got = e.get("input")
         got_s = "" if isinstance(got, dict) else f" (got {got!r})"
@@ -121,7 +135,8 @@ def format_validation_error(err: ValidationError, source: str) -> str:
             got_s = ""
         elif e["type"] == "extra_forbidden":
             msg = "unknown field"
-        lines.append(f"  field '{loc}': {msg}{got_s}")
+        # a whole-file check names its own fields in the message
+        lines.append(f"  field '{loc}': {msg}{got_s}" if loc else f"  {msg}{got_s}")
     return "\n".join(lines)
 
 
