@@ -152,6 +152,8 @@ def validate_mapping(data: Any, model: type[M], source: str) -> M:
 
 def read_yaml(path: str | Path) -> Any:
     p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"{p} is a folder: give a YAML file")
     if not p.is_file():
         raise ConfigError(f"{p}: file not found")
     try:
@@ -159,6 +161,8 @@ def read_yaml(path: str | Path) -> Any:
             return yaml.safe_load(fh)
     except yaml.YAMLError as err:
         raise ConfigError(f"{p}: not valid YAML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{p}: not UTF-8 text (byte {err.start}); save it as UTF-8") from None
 
 
 def load_config(path: str | Path, model: type[M]) -> M:
@@ -188,6 +192,8 @@ def shipped_file(name_or_path: str | os.PathLike, folder: str, what: str) -> Pat
             f"unknown {what} {p.name!r}: not a file, and the shipped {what}s "
             f"(configs/{folder}/) are {names}"
         )
+    if p.is_dir():
+        raise ConfigError(f"{p} is a folder: give a {what} file (or a shipped {what}: {names})")
     raise ConfigError(f"{p}: file not found (or give a shipped {what}: {names})")
 
 

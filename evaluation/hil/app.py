@@ -88,6 +88,8 @@ class DriveOptions:
         from aerohandling.envs.viewer import check_size
 
         check_size(self.size)
+        if not 0.0 <= self.deadzone < 1.0:
+            raise ValueError(f"--deadzone must be within [0, 1) of the axis, got {self.deadzone}")
 
 
 @dataclass
@@ -409,6 +411,12 @@ def session_env_options(spec: SessionSpec, configuration: str) -> dict[str, Any]
     return opts
 
 
+def check_rater(rater: str) -> None:
+    """ValueError naming ``--rater`` unless it is a non-empty name without spaces."""
+    if not rater or any(c.isspace() for c in rater):
+        raise ValueError(f"--rater must be a non-empty name without spaces, got {rater!r}")
+
+
 def run_session(
     spec: SessionSpec,
     out: str | Path = DEFAULT_OUT,
@@ -431,8 +439,7 @@ def run_session(
 
     from .timing import Pacer
 
-    if not rater or any(c.isspace() for c in rater):
-        raise ValueError(f"rater must be a non-empty name without spaces, got {rater!r}")
+    check_rater(rater)
     kind = driver
     seed = spec.seed if seed is None else int(seed)
     trials = make_schedule(spec, seed)

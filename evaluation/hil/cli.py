@@ -60,16 +60,24 @@ def add_drive_parser(sub: argparse._SubParsersAction) -> None:
     free = dr.add_argument_group("free drive (no --session; the configuration is shown)")
     free.add_argument(
         "--configuration",
-        default="baseline",
+        default=None,
         metavar="NAME|FILE.yaml",
         help=f"aero configuration: one of {', '.join(CONFIGURATIONS)}, or a configuration file "
         "(docs/extending.md); default baseline",
     )
     free.add_argument(
-        "--scenario", choices=[s for s in SCENARIOS if s != "weave"], default="straight"
+        "--scenario",
+        choices=[s for s in SCENARIOS if s != "weave"],
+        default=None,
+        help="(default straight)",
     )
-    free.add_argument("--duration", type=positive, default=60.0, help="seconds (default 60)")
-    free.add_argument("--action-mode", choices=("angle_rate", "torque"), default="angle_rate")
+    free.add_argument("--duration", type=positive, default=None, help="seconds (default 60)")
+    free.add_argument(
+        "--action-mode",
+        choices=("angle_rate", "torque"),
+        default=None,
+        help="(default angle_rate)",
+    )
     free.add_argument("--rate", action="store_true", help="show the rating form after the run")
     free.add_argument(
         "--env-option",
@@ -153,9 +161,11 @@ def cmd_drive(args: argparse.Namespace) -> int:
     import dataclasses
     import secrets
 
-    from aerohandling.core.config import file_sha256
+    from aerohandling.core.config import file_sha256, validate_mapping
+    from aerohandling.core.files import check_writable_dir
+    from aerohandling.envs.lane_keep import SEED_LIMIT
 
-    from .app import DriveOptions, run_session
+    from .app import DriveOptions, check_rater, run_session
     from .script import load_script, script_path
     from .session import SessionSpec, load_session
 
@@ -180,30 +190,49 @@ def cmd_drive(args: argparse.Namespace) -> int:
         fov_deg=args.fov_deg,
     )
     out = Path(args.out) if args.out else DEFAULT_OUT
+    if args.seed is not None and args.seed >= SEED_LIMIT:
+        raise ValueError(f"--seed must be below 2**63 (seeds are stored as int64), got {args.seed}")
     script = load_script(args.script) if args.script else None
     if script is None and (args.realtime or args.window):
         raise ValueError("--realtime and --window go with --script")
     session = args.session or (script.session if script else None)
+    free_only = {
+        "--configuration": args.configuration,
+        "--scenario": args.scenario,
+        "--duration": args.duration,
+        "--action-mode": args.action_mode,
+        "--env-option": args.env_option,
+        "--rate": args.rate or None,
+    }
     if session:
+        given = [k for k, v in free_only.items() if v is not None]
+        if given:  # a session file sets these; ignoring them silently would mislead
+            raise ValueError(
+                f"{', '.join(given)} go with a free drive; the session {session} sets the "
+                "configurations, scenario, duration and env options itself"
+            )
         spec = load_session(session)
         seed = args.seed
     else:
         env = dict(args.env_option or [])
-        env["action_mode"] = args.action_mode
+        env["action_mode"] = args.action_mode or "angle_rate"
+        configuration = args.configuration or "baseline"
         seed = args.seed if args.seed is not None else secrets.randbelow(2**31 - 1)
-        spec = SessionSpec(
-            name="free_drive",
-            seed=seed,
-            reference=args.configuration,
-            configurations=[args.configuration],
-            repetitions=1,
-            duration=args.duration,
-            scenario=args.scenario,
-            env=env,
-            blind=False,
-            rate=args.rate,
-            seeds=[seed],
-        )
+        free = {
+            "name": "free_drive",
+            "seed": seed,
+            "reference": configuration,
+            "configurations": [configuration],
+            "repetitions": 1,
+            "duration": 60.0 if args.duration is None else args.duration,
+            "scenario": args.scenario or "straight",
+            "env": env,
+            "blind": False,
+            "rate": args.rate,
+            "seeds": [seed],
+        }
+        source = "free drive (--configuration, --duration, --env-option)"
+        spec = validate_mapping(free, SessionSpec, source)
     rater = args.rater or "anonymous"
     driver, extra, injector = "human", None, None
     if script is not None:
@@ -223,7 +252,9 @@ def cmd_drive(args: argparse.Namespace) -> int:
         print(f"script {path} ({script.input}): {'window' if args.window else 'no window'}, {pace}")
     from .session import is_balanced, make_schedule
 
+    check_rater(rater)
     trials = make_schedule(spec, seed)
+    check_writable_dir(out, "--out")  # everything is checked: the store may be made now
     if session:
         print(
             f"session {spec.name}: {len(trials)} runs ({spec.repetitions} blocks x "
@@ -262,9 +293,13 @@ def add_ratings_arguments(ev: argparse.ArgumentParser) -> None:
 
 
 def cmd_ratings(args: argparse.Namespace) -> int:
+    from aerohandling.core.files import check_writable_dir
+
     from .analysis import ratings_text, write_ratings_report
 
     out = Path(args.out) if args.out else DEFAULT_OUT
+    if (out / "results.sqlite").is_file():  # else the report says there is no store
+        check_writable_dir(out, "--out")  # ratings.json and ratings.html go beside it
     summary = write_ratings_report(out, args.session, args.reference)
     print(ratings_text(summary))
     print(f"wrote {out}/ratings.json, {out}/ratings.html")
