@@ -12,10 +12,13 @@ missing (an older version, a deleted file) and writes only the files.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -215,11 +218,34 @@ def run_campaign(
     return counts
 
 
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored in the block (an ignored signal stays ignored across exec, so workers
+    spawned here start ignoring it before their first import); a no-op off the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def _run_pool(data, jobs, finish, workers: int | None) -> None:
     n = workers or min(len(jobs), os.cpu_count() or 1)
     # spawn: numba threads and torch do not survive fork reliably
-    with ProcessPoolExecutor(max_workers=n, mp_context=get_context("spawn")) as ex:
-        pending = {ex.submit(execute_run, data, k, keep) for k, keep in jobs}
+    # workers ignore Ctrl-C (it reaches the whole process group): the parent alone stops,
+    # cancels the queued runs and reports once; a worker's unfinished run is not stored
+    with ProcessPoolExecutor(
+        max_workers=n, mp_context=get_context("spawn"), initializer=_ignore_sigint
+    ) as ex:
+        with _sigint_ignored():  # submit spawns the workers: they start ignoring it
+            pending = {ex.submit(execute_run, data, k, keep) for k, keep in jobs}
         try:
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)

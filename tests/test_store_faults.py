@@ -351,3 +351,24 @@ def test_kill_at_a_random_point_then_resume(tmp_path):
 @pytest.mark.slow
 def test_kill_at_several_random_points_then_resume(tmp_path):
     _kill_and_resume(tmp_path, kills=4, seed=2)
+
+
+def _sigint_disposition() -> str:
+    return "ignored" if signal.getsignal(signal.SIGINT) == signal.SIG_IGN else "handled"
+
+
+def test_pool_workers_ignore_ctrl_c():
+    """Ctrl-C reaches the whole process group: the pool's workers must ignore it (the parent
+    alone stops and says so once), from their first import on; the parent's handler is back
+    afterwards."""
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    from aerohandling.evaluation.runner import _sigint_ignored
+
+    before = signal.getsignal(signal.SIGINT)
+    with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as ex:
+        with _sigint_ignored():
+            fut = ex.submit(_sigint_disposition)
+        assert fut.result(timeout=60) == "ignored"
+    assert signal.getsignal(signal.SIGINT) is before
