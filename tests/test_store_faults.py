@@ -263,6 +263,18 @@ def test_wait_for_the_lock(tmp_path):
         holder.kill()
         holder.wait()
 
+    # the CLI: evaluate --wait runs once the holder is gone
+    holder = subprocess.Popen([sys.executable, "-c", _HOLDER, str(out)], stdout=subprocess.PIPE,
+                              text=True)  # fmt: skip
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        threading.Timer(0.3, holder.kill).start()
+        assert _evaluate(_campaign(tmp_path), out, "--wait") == 0
+        assert holder.wait() != 0 and len(_stored_runs(out)) > 0
+    finally:
+        holder.kill()
+        holder.wait()
+
 
 # -- kills -------------------------------------------------------------------------------------
 def test_kill_right_after_a_commit_loses_no_file(tmp_path, monkeypatch):
@@ -372,3 +384,18 @@ def test_pool_workers_ignore_ctrl_c():
             fut = ex.submit(_sigint_disposition)
         assert fut.result(timeout=60) == "ignored"
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_drive_is_refused_while_another_process_writes_the_folder(tmp_path, capsys):
+    """`drive` takes the same one-writer lock as `evaluate`: a second writer (here a lock held
+    through another open file, which flock treats as another process) is refused, and the
+    folder keeps only what it had."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "sentinel.txt").write_text("keep")
+    with out_dir_lock(out):
+        before = {p.name: p.read_bytes() for p in out.iterdir()}
+        assert main(["drive", "--script", "demo", "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "in use by another aerohandling process" in err and f"pid {os.getpid()}" in err
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before

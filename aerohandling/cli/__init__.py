@@ -66,6 +66,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         exports=exports,
         series=args.export_series,
+        wait=args.wait,
     )
     out = args.out or DEFAULT_OUT
     c = summary["run_counts"]
@@ -456,6 +457,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="all",
         help="which runs write their time series to OUT/traces/ (one .npz per run, ~0.2 MB "
         "for 60 s): all (default), the first seed's only (what the report plots), none",
+    )
+    ev.add_argument(
+        "--wait",
+        action="store_true",
+        help="if another aerohandling process is writing --out, wait for it to finish instead "
+        "of stopping with an error (then resume: its finished runs are not redone)",
     )
     _add_no_progress(ev)
     _add_ratings_arguments(ev)

@@ -30,6 +30,7 @@ they take the same path as a real device's.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -48,7 +49,7 @@ from aerohandling.core.files import atomic_write
 from aerohandling.drivers.rollout import CHANNELS
 from aerohandling.evaluation.campaign import code_version
 from aerohandling.evaluation.metrics import METRICS, compute_metrics
-from aerohandling.evaluation.store import ResultStore, RunKey, RunResult
+from aerohandling.evaluation.store import ResultStore, RunKey, RunResult, out_dir_lock
 
 from .loop import Aborted, Episode, drive_episode
 from .session import SessionSpec, Trial, is_balanced, make_schedule
@@ -453,7 +454,13 @@ def run_session(
     def key(t: Trial) -> RunKey:
         return RunKey(spec.name, t.configuration, driver, spec.scenario, t.seed, version)
 
-    store = ResultStore(out_dir / "results.sqlite")
+    lock = contextlib.ExitStack()  # one writer per --out, as for `aerohandling evaluate`
+    lock.enter_context(out_dir_lock(out_dir))
+    try:
+        store = ResultStore(out_dir / "results.sqlite")
+    except BaseException:
+        lock.close()
+        raise
     app: DriveApp | None = None
     stage: tuple[str, int | None] = ("ready", None)
     try:
@@ -577,4 +584,5 @@ def run_session(
         if app is not None:
             app.close()
         store.close()
+        lock.close()
     return result
