@@ -598,7 +598,8 @@ def test_ambiguous_or_missing_data_file_refused(bases, tmp_path, capsys):
     out = tmp_path / "out"
     before = _sentinel(out)
     for arg, words in ((tmp_path / "fo", ["fo.csv", "fo.csv.gz", "name one"]),
-                       (tmp_path / "gone.json", ["gone.csv", "data file not found"])):  # fmt: skip
+                       (tmp_path / "gone.json", ["gone.csv", "data file not found"]),
+                       (tmp_path, [str(tmp_path), "is a folder", "NAME.csv"])):  # fmt: skip
         rc = main(["identify", str(arg), "--model", "qum", "--out", str(out), "--no-progress"])
         err = capsys.readouterr().err
         assert rc == 2 and all(w in err for w in words), err

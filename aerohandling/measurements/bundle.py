@@ -137,6 +137,10 @@ class Bundle:
 def bundle_paths(path: str | Path) -> tuple[Path, Path]:
     """(data file, sidecar) of a bundle given NAME, NAME.csv, NAME.csv.gz or NAME.json."""
     p = Path(path)
+    if p.is_dir():
+        raise BundleError(
+            f"{p} is a folder: give a bundle, NAME.csv or NAME.csv.gz with NAME.json beside it"
+        )
     name = p.name
     for suffix in (".csv.gz", ".csv", ".json"):
         if name.endswith(suffix):
