@@ -16,11 +16,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch as th
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.utils import LinearSchedule as SB3LinearSchedule
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
+from aerohandling.core.files import atomic_write
 from aerohandling.core.progress import progress_bar
 from aerohandling.envs.sb3 import SB3VecEnv
 from aerohandling.envs.vector import LaneKeepVectorEnv
@@ -250,7 +251,7 @@ class EvalCallback(BaseCallback):
         self.history.append(row)
         if done == 1.0 and sd < self.best:
             self.best = sd
-            self.model.save(self.out_dir / "best.zip")
+            atomic_write(self.out_dir / "best.zip", self.model.save, binary=True)
         return row
 
 
@@ -279,3 +280,19 @@ class TqdmCallback(BaseCallback):
         if self.bar is not None:
             self.bar.close()
             self.bar = None
+
+
+class AtomicCheckpointCallback(CheckpointCallback):
+    """SB3's checkpoints, each file written atomically: a kill or a full disk mid-save never
+    leaves a truncated ``ckpt_<steps>_steps.zip`` that ``--resume`` would then fail on. The
+    replay buffer (SAC) is written before the model, so a checkpoint zip that exists always
+    has its buffer beside it."""
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.save_freq == 0:
+            buffer = getattr(self.model, "replay_buffer", None)
+            if self.save_replay_buffer and buffer is not None:
+                path = self._checkpoint_path("replay_buffer_", extension="pkl")
+                atomic_write(path, self.model.save_replay_buffer, binary=True)
+            atomic_write(self._checkpoint_path(extension="zip"), self.model.save, binary=True)
+        return True

@@ -452,11 +452,11 @@ def train(cfg: TrainConfig, log: Callable[[str], None] | None = None) -> TrainRe
     out = check_writable_dir(cfg.out_dir, "--out")
     if cfg.resume is not None:
         _check_resume(cfg)
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CallbackList
 
     from aerohandling.core.files import atomic_write, atomic_write_text
 
-    from .rl_components import EvalCallback, TqdmCallback, make_vec_env
+    from .rl_components import AtomicCheckpointCallback, EvalCallback, TqdmCallback, make_vec_env
 
     threads = set_threads(cfg.threads)
     opts = cfg.full_env_options()
@@ -482,7 +482,7 @@ def train(cfg: TrainConfig, log: Callable[[str], None] | None = None) -> TrainRe
     setattr(model, META_KEY, _meta(cfg, opts, threads))
     out.mkdir(parents=True, exist_ok=True)  # the first write
     callbacks = [
-        CheckpointCallback(
+        AtomicCheckpointCallback(
             save_freq=max(cfg.checkpoint_every // cfg.n_envs, 1),
             save_path=str(out / "checkpoints"),
             name_prefix=CHECKPOINT_PREFIX,
