@@ -312,3 +312,29 @@ def test_train_cli_argparse_errors(args: list[str], capsys) -> None:
         main(["train", *args])
     assert err.value.code == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_checkpoints_are_written_atomically(tmp_path):
+    """A save cut short (a kill, a full disk) leaves no truncated checkpoint zip for --resume,
+    and the previous checkpoint stays whole."""
+    from aerohandling.drivers.rl_components import AtomicCheckpointCallback
+
+    class Model:
+        replay_buffer = None
+
+        def __init__(self, fail: bool) -> None:
+            self.fail = fail
+
+        def save(self, fh) -> None:
+            fh.write(b"PK\x03\x04 half a zip")
+            if self.fail:
+                raise OSError(28, "No space left on device")
+
+    cb = AtomicCheckpointCallback(save_freq=1, save_path=str(tmp_path), name_prefix="ckpt")
+    cb.model, cb.n_calls, cb.num_timesteps = Model(False), 1, 100
+    assert cb._on_step()
+    cb.model, cb.num_timesteps = Model(True), 200
+    with pytest.raises(OSError, match="No space"):
+        cb._on_step()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ckpt_100_steps.zip"]
+    assert (tmp_path / "ckpt_100_steps.zip").read_bytes() == b"PK\x03\x04 half a zip"
