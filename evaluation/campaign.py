@@ -67,6 +67,7 @@ from aerohandling.core.config import (
     read_yaml,
     resolve_path,
     shipped_file,
+    short_repr,
     validate_mapping,
 )
 from aerohandling.drivers.registry import (
@@ -210,7 +211,7 @@ class CampaignSpec(BaseModel):
         if isinstance(v, bool) or not isinstance(v, (int, list)):
             raise ValueError(
                 f"seeds must be a count (an int 1..{MAX_SEEDS}) or a list of seeds (each {rng})"
-                f", got {type(v).__name__} {v!r}"
+                f", got {type(v).__name__} {short_repr(v)}"
             )
         if isinstance(v, int):
             if not 1 <= v <= MAX_SEEDS:
@@ -221,7 +222,7 @@ class CampaignSpec(BaseModel):
         first: dict[int, int] = {}
         for i, seed in enumerate(v):
             if not seed_int(seed):
-                raise ValueError(f"seeds[{i}] = {seed!r}: a seed is {rng}; bool refused")
+                raise ValueError(f"seeds[{i}] = {short_repr(seed)}: a seed is {rng} (not a bool)")
             if seed in first:
                 raise ValueError(
                     f"seeds[{i}] = {seed} repeats seeds[{first[seed]}]: seeds must be distinct"
@@ -239,7 +240,7 @@ class CampaignSpec(BaseModel):
     def _metrics(cls, v: list[str] | None) -> list[str] | None:
         if v is not None:
             if len(set(v)) != len(v):
-                raise ValueError(f"metrics must be distinct, got {v}")
+                raise ValueError(f"metrics must be distinct, got {short_repr(v)}")
             bad = []
             for m in v:
                 try:
@@ -248,8 +249,8 @@ class CampaignSpec(BaseModel):
                     bad.append(m)
             if bad:
                 raise ValueError(
-                    f"unknown metric(s) {bad}: allowed {registered_metric_names()} (built-in "
-                    "and entry point group 'aerohandling.metrics') or 'module:function'"
+                    f"unknown metric(s) {short_repr(bad)}: allowed {registered_metric_names()} "
+                    "(built-in and entry point group 'aerohandling.metrics') or 'module:function'"
                 )
         return v
 
@@ -263,6 +264,16 @@ class CampaignSpec(BaseModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> CampaignSpec:
+        for what, labels in (("drivers", self.drivers), ("scenarios", self.scenarios)):
+            folded: dict[str, str] = {}
+            for label in labels:  # trace files of 'MPC' and 'mpc' collide on macOS/Windows
+                other = folded.setdefault(label.casefold(), label)
+                if other != label:
+                    raise ValueError(
+                        f"{what}: labels {other!r} and {label!r} differ only in case; their "
+                        "output files would collide on a case-insensitive file system: "
+                        "rename one"
+                    )
         if self.reference not in self.configurations:
             raise ValueError(
                 f"reference {self.reference!r} must be one of the configurations "
@@ -449,8 +460,8 @@ def check_configurations(values: list[str], base_dir: str | None = None) -> list
     bad = [v for v in values if v not in CONFIGURATIONS and not is_yaml_path(v)]
     if bad:
         raise ValueError(
-            f"unknown configuration(s) {bad}: allowed {list(CONFIGURATIONS)} or a configuration "
-            "file (*.yaml, *.yml; relative to the campaign or session file's folder)"
+            f"unknown configuration(s) {short_repr(bad)}: allowed {list(CONFIGURATIONS)} or a "
+            "configuration file (*.yaml, *.yml; relative to the campaign or session file's folder)"
         )
     if len(set(values)) != len(values):
         raise ValueError("configurations must be distinct")
@@ -526,7 +537,7 @@ def check_names(values: list[str], allowed: tuple[str, ...], what: str) -> list[
     """``values`` if each is in ``allowed`` and none repeats; else ValueError naming them."""
     bad = [v for v in values if v not in allowed]
     if bad:
-        raise ValueError(f"unknown {what}(s) {bad}: allowed {list(allowed)}")
+        raise ValueError(f"unknown {what}(s) {short_repr(bad)}: allowed {list(allowed)}")
     if len(set(values)) != len(values):
         raise ValueError(f"{what}s must be distinct")
     return values

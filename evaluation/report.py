@@ -293,7 +293,8 @@ def _paired_figs(spec: CampaignSpec, summary: dict[str, Any], per_seed: dict) ->
         ax1.set_xlim(-0.6, len(drivers) * (ncfg + 1) - 1.4)
         ax1.set_ylabel(f"{metric} {_unit(unit)}")
         ax1.set_title(f"{attr}: {metric}, every seed", fontsize=10)
-        ax1.legend(fontsize=8, loc="best")
+        if ax1.get_legend_handles_labels()[0]:  # no finite mean: no legend, no warning
+            ax1.legend(fontsize=8, loc="best")
         # paired differences
         labels, k = [], 0
         for drv in drivers:

@@ -17,6 +17,7 @@ Resampling uses a fixed seed, so the same store gives the same numbers.
 
 from __future__ import annotations
 
+import warnings
 from collections import defaultdict
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -90,9 +91,12 @@ def _bootstrap_ci(
 ) -> tuple[float, float]:
     """BCa bootstrap CI, falling back to the percentile method where BCa is degenerate."""
     for method in ("BCa", "percentile"):
-        res = bootstrap(data, statistic, paired=paired, vectorized=True,
-                        n_resamples=n_resamples, confidence_level=confidence, method=method,
-                        random_state=_rng())  # fmt: skip
+        with warnings.catch_warnings():  # a degenerate BCa is handled here: no stderr noise
+            warnings.simplefilter("ignore", RuntimeWarning)
+            warnings.filterwarnings("ignore", message=".*BCa confidence interval cannot")
+            res = bootstrap(data, statistic, paired=paired, vectorized=True,
+                            n_resamples=n_resamples, confidence_level=confidence, method=method,
+                            random_state=_rng())  # fmt: skip
         lo, hi = res.confidence_interval
         if np.isfinite(lo) and np.isfinite(hi):
             return float(lo), float(hi)

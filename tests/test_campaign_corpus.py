@@ -231,6 +231,24 @@ CASES: list[tuple[str, Any, list[str]]] = [
     ("yaml_scalar_top_level", "just words\n", ["expected a mapping at top level", "str"]),
     ("yaml_empty", "", ["expected a mapping at top level", "NoneType"]),
     ("file_missing", None, ["file not found"]),
+    # review: PyYAML keeps the last of two equal keys silently
+    ("yaml_duplicate_key", yaml.safe_dump(DEFAULT) + "seeds: 3\n", ["'seeds' is given twice"]),
+    (
+        "yaml_duplicate_nested_key",
+        yaml.safe_dump(DEFAULT).replace("  mpc:\n", "  mpc:\n    type: human\n", 1),
+        ["'type' is given twice"],
+    ),
+    ("yaml_not_utf8", b"name: d\xe9faut\nseeds: 3\n", ["campaign.yaml", "not UTF-8", "0xe9"]),
+    (
+        "driver_labels_differ_in_case",
+        _rename_driver("human", "MPC"),
+        ["'MPC' and 'mpc' differ only in case", "drivers"],
+    ),
+    (
+        "scenario_labels_differ_in_case",
+        _rename_scenario("weave", "Straight"),
+        ["'Straight' and 'straight' differ only in case", "scenarios"],
+    ),
 ]
 
 
@@ -253,7 +271,9 @@ def _campaign_file(tmp_path: Path, case: Any) -> Path:
     path = tmp_path / "campaign.yaml"
     if case is None:
         return path  # not written: a missing file
-    if isinstance(case, str):
+    if isinstance(case, bytes):
+        path.write_bytes(case)
+    elif isinstance(case, str):
         path.write_text(case)
     else:
         data = copy.deepcopy(DEFAULT)
@@ -283,6 +303,31 @@ def test_bad_campaign_is_refused_before_anything_is_written(
     absent = tmp_path / "absent" / "out"
     assert main([*args, "--out", str(absent)]) == 2
     assert not (tmp_path / "absent").exists()
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        # YAML aliases: a few lines that expand to 10**5 items
+        "a: &a [x,x,x,x,x,x,x,x,x,x]\nb: &b [*a,*a,*a,*a,*a,*a,*a,*a,*a,*a]\n"
+        "c: &c [*b,*b,*b,*b,*b,*b,*b,*b,*b,*b]\nd: &d [*c,*c,*c,*c,*c,*c,*c,*c,*c,*c]\n"
+        "e: &e [*d,*d,*d,*d,*d,*d,*d,*d,*d,*d]\nname: x\nseeds: *e\n",
+        # a plugin module with hundreds of attributes
+        yaml.safe_dump({**DEFAULT, "metrics": ["yaw_rate_rms", "os:nofunc"]}),
+        yaml.safe_dump(
+            {**DEFAULT, "configurations": ["baseline", *[f"c{i}" for i in range(5000)]]}
+        ),
+    ],
+    ids=["alias_bomb", "plugin_attribute_list", "huge_configuration_list"],
+)
+def test_a_huge_value_gives_a_short_message(tmp_path, capsys, text):
+    campaign = tmp_path / "campaign.yaml"
+    campaign.write_text(text)
+    args = ["evaluate", "--campaign", str(campaign), "--backend", "inline", "--no-progress"]
+    assert main([*args, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("aerohandling evaluate: error: ") and len(err) < 1500, err
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_declared_verdict_without_data_is_inconclusive_not_dropped():
@@ -337,3 +382,20 @@ def test_output_paths_stay_inside_out(tmp_path):
     (tmp_path / "out" / "traces").symlink_to(tmp_path / "elsewhere")
     with pytest.raises(OutputPathError, match="outside"):
         out_path(tmp_path / "out", "traces", "x.npz")
+
+
+def test_a_degenerate_bootstrap_warns_nothing():
+    """Two equal seeds make BCa degenerate; the percentile fallback is the handling, and
+    scipy's RuntimeWarning/DegenerateDataWarning must not reach the user's terminal."""
+    import warnings
+
+    import numpy as np
+
+    from aerohandling.evaluation.stats import mean_ci, paired_relative_change
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m, lo, hi = mean_ci(np.array([1.0, 1.0]), 200, 0.95)
+        assert (m, lo, hi) == (1.0, 1.0, 1.0)
+        change, lo, hi = paired_relative_change(np.ones(2), np.array([2.0, 2.0]), 200, 0.95)
+        assert change == pytest.approx(1.0)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import reprlib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
@@ -123,13 +124,48 @@ class Section(BaseModel):
 M = TypeVar("M", bound=BaseModel)
 
 
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxstring = 2, 8, 8, 120
+_REPR.maxlong = _REPR.maxother = 120
+
+
+def short_repr(value: Any) -> str:
+    """``repr(value)`` shortened for a message: a huge list or nested value (YAML aliases can
+    expand to millions of items) must not flood the terminal."""
+    return _REPR.repr(value)
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """safe_load that refuses a key given twice in one mapping: PyYAML keeps the last one
+    silently, so ``seeds: 3`` followed later by ``seeds: 5`` would run 5 seeds."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue  # '<<: *anchor' keys may be overridden on purpose
+            key = self.construct_object(key_node, deep=True)
+            try:
+                first = seen.get(key)
+            except TypeError:
+                continue  # an unhashable key: SafeLoader refuses it below with its own error
+            if first is None:
+                seen[key] = key_node.start_mark.line + 1
+            else:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {key!r} is given twice (first on line {first})",
+                    key_node.start_mark,
+                )  # fmt: skip
+        return super().construct_mapping(node, deep=deep)
+
+
 def format_validation_error(err: ValidationError, source: str) -> str:
     lines = [f"{source}: invalid parameters"]
     for e in err.errors():
         loc = ".".join(str(p) for p in e["loc"])
         msg = e["msg"].removeprefix("Value error, ")
         got = e.get("input")
-        got_s = "" if isinstance(got, dict) else f" (got {got!r})"
+        got_s = "" if isinstance(got, dict) else f" (got {short_repr(got)})"
         if e["type"] == "missing":
             msg = "missing required field"
             got_s = ""
@@ -156,9 +192,14 @@ def read_yaml(path: str | Path) -> Any:
         raise ConfigError(f"{p}: file not found")
     try:
         with p.open(encoding="utf-8") as fh:
-            return yaml.safe_load(fh)
+            return yaml.load(fh, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
     except yaml.YAMLError as err:
         raise ConfigError(f"{p}: not valid YAML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(
+            f"{p}: not UTF-8 text (byte {err.object[err.start]:#04x} at offset {err.start}); "
+            "save the file as UTF-8"
+        ) from None
 
 
 def load_config(path: str | Path, model: type[M]) -> M:

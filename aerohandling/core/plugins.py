@@ -83,7 +83,7 @@ def load_object(ref: str, what: str) -> Plugin:
             public = sorted(n for n in dir(obj) if not n.startswith("_"))
             raise PluginError(
                 f"{what} {ref!r}: {getattr(obj, '__name__', mod_name)!r} has no attribute "
-                f"{part!r} (it has {public})"
+                f"{part!r} (it has {public[:20]}{' and more' if len(public) > 20 else ''})"
             )
         obj = getattr(obj, part)
     return Plugin(ref, obj, f"{mod_name}:{attr}")
