@@ -564,6 +564,35 @@ REFUSED: dict[str, tuple[str, bool, Callable[[Path, Path], None], list[str]]] = 
     "constant output": ("fo", False, column("CZ", lambda v, r: "0.12"), ["'CZ'", "constant"]),
     "dead load channel": ("loads", False, column("CMX", lambda v, r: "0"), ["'CMX'", "constant"]),
     "motionless shaker": ("fo", False, column("z", lambda v, r: "0"), ["'z'"]),
+    # review: exports from other tools
+    "tab-separated": (
+        "veh",
+        False,
+        lines(lambda ls: [x.replace(",", "\t") for x in ls]),
+        ["one column separated by tab", "comma-separated"],
+    ),
+    "semicolon-separated": (
+        "veh",
+        False,
+        lines(lambda ls: [x.replace(",", ";") for x in ls]),
+        ["separated by ';'", "comma-separated"],
+    ),
+    "semicolon and decimal comma": (
+        "veh",
+        False,
+        lines(
+            lambda ls: (
+                [ls[0].replace(",", ";")] + [x.replace(",", ";").replace(".", ",") for x in ls[1:]]
+            )
+        ),
+        ["separated by ';'", "decimal point"],
+    ),  # fmt: skip
+    "comment line first": (
+        "veh",
+        False,
+        lines(lambda ls: ["# logged 2024-05-01"] + ls),
+        ["line 1 is a comment", "header", "description"],
+    ),
 }
 
 

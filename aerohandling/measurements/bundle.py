@@ -29,6 +29,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError
 
+from aerohandling.core.config import short_repr
 from aerohandling.core.files import atomic_write_bytes, atomic_write_text
 
 from . import units as U
@@ -437,6 +438,22 @@ def _read_table(data: Path) -> tuple[list[str], list[list[str]]]:
     if not rows:
         raise BundleError(f"{data}: empty file (no header row)")
     header = [h.strip() for h in rows[0]]
+    if header and header[0].startswith("#"):
+        raise BundleError(
+            f"{data}: line 1 is a comment ({header[0][:40]!r}...): the first line must be the "
+            "header (t and the signal names, comma-separated); put notes in the sidecar's "
+            "'description'"
+        )
+    if len(header) == 1:  # a tab- or semicolon-separated export reads as one column
+        seps = [
+            name for sep, name in ((";", "';'"), ("\t", "tab"), ("|", "'|'")) if sep in header[0]
+        ]
+        if seps:
+            raise BundleError(
+                f"{data}: the header {short_repr(header[0])} is one column separated by "
+                f"{seps[0]}: a bundle's data file is comma-separated with '.' as the decimal "
+                "point (docs/data_formats.md §1); convert it"
+            )
     if len(set(header)) != len(header):
         dup = sorted({h for h in header if header.count(h) > 1})
         raise BundleError(f"{data}: duplicate column(s) {dup} in the header")
