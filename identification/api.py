@@ -6,14 +6,16 @@ Models (``--model``) and the bundle kinds they apply to are in :data:`MODELS`.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from aerohandling.core.files import atomic_write_text, check_writable_dir
+from aerohandling.core.files import OutputDirError, atomic_write_text, check_writable_dir
 from aerohandling.core.progress import progress_bar
 from aerohandling.measurements.bundle import Bundle, BundleError, check_identifiable, load_bundle
 
@@ -133,10 +135,31 @@ def _write_outputs(ident: Identification, out_dir: str | Path, bar: Any) -> tupl
     with single_threaded_blas():
         html = render_html(ident.session, ident.result, ident.report)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    created = not out.exists()
     pj, ph = out / "identification.json", out / "report.html"
-    atomic_write_text(pj, ident.json_text)
-    atomic_write_text(ph, html)
+    # both are staged (each atomically) and only then renamed over the old pair: a full disk
+    # while writing the second must not leave a new JSON beside an old (or no) report
+    staged: list[tuple[Path, Path]] = []
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for final, text in ((pj, ident.json_text), (ph, html)):
+            tmp = out / f".{final.name}.new"
+            staged.append((tmp, final))
+            atomic_write_text(tmp, text)
+    except OSError as err:
+        for tmp, _ in staged:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+        if created:
+            with contextlib.suppress(OSError):
+                out.rmdir()  # only if still empty
+        raise OutputDirError(
+            f"--out {out}: cannot write {staged[-1][1].name if staged else out} "
+            f"({err.strerror or err}); nothing in it was changed: free space or choose "
+            "another folder, then rerun"
+        ) from None
+    for tmp, final in staged:
+        os.replace(tmp, final)
     return pj, ph
 
 

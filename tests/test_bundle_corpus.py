@@ -608,7 +608,7 @@ def test_malformed_bundle_refused_by_the_cli(case, bases, tmp_path, capsys):
     csv, side = _copy(bases, kind, tmp_path, gz)
     mutate(csv, side)
     out = tmp_path / "out"
-    before = _sentinel(out)
+    _sentinel(out)
     rc = main(["identify", str(csv), "--model", MODEL[kind], "--out", str(out), "--no-progress"])
     cap = capsys.readouterr()
     assert rc == 2, (case, cap.err)
@@ -625,7 +625,7 @@ def test_ambiguous_or_missing_data_file_refused(bases, tmp_path, capsys):
     csv, side = _copy(bases, "fo", tmp_path)
     (tmp_path / "fo.csv.gz").write_bytes(gzip.compress(csv.read_bytes()))
     out = tmp_path / "out"
-    before = _sentinel(out)
+    _sentinel(out)
     for arg, words in ((tmp_path / "fo", ["fo.csv", "fo.csv.gz", "name one"]),
                        (tmp_path / "gone.json", ["gone.csv", "data file not found"])):  # fmt: skip
         rc = main(["identify", str(arg), "--model", "qum", "--out", str(out), "--no-progress"])
@@ -936,3 +936,48 @@ def test_random_corruptions_give_a_bundle_error_or_a_valid_bundle(bases, tmp_pat
             except BundleError:
                 refused += 1
     assert refused > len(cases) // 2
+
+
+@pytest.mark.parametrize("fail_at", [1, 2])
+def test_full_disk_while_writing_outputs_changes_nothing(tmp_path, monkeypatch, fail_at):
+    """ENOSPC on the JSON or on the report: the old pair stays byte-identical, no staged file
+    is left, and the error (an OutputDirError, exit 2 at the CLI) names --out and the cause."""
+    import errno
+    import types
+
+    from aerohandling.core.files import OutputDirError, atomic_write_text
+    from identification import api
+
+    out = tmp_path / "out"
+    _sentinel(out)
+    (out / "identification.json").write_text('{"old": true}')
+    (out / "report.html").write_text("<p>old</p>")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    calls = []
+
+    def write(path, text):
+        calls.append(path)
+        if len(calls) == fail_at:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return atomic_write_text(path, text)
+
+    monkeypatch.setattr(api, "atomic_write_text", write)
+    monkeypatch.setattr(api, "render_html", lambda *a: "<p>new</p>")
+    ident = types.SimpleNamespace(json_text='{"new": true}', session=None, result=None,
+                                  report=None)  # fmt: skip
+    with pytest.raises(OutputDirError, match=r"--out .*No space left on device.*nothing in it"):
+        api.write_outputs(ident, out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    fresh = tmp_path / "fresh"
+    calls.clear()
+    with pytest.raises(OutputDirError):
+        api.write_outputs(ident, fresh)
+    assert not fresh.exists()
+    monkeypatch.setattr(api, "atomic_write_text", atomic_write_text)
+    api.write_outputs(ident, out)
+    assert (out / "report.html").read_text() == "<p>new</p>"
+    assert sorted(p.name for p in out.iterdir()) == [
+        "identification.json",
+        "keep.txt",
+        "report.html",
+    ]
