@@ -533,6 +533,27 @@ def check_stored_files(spec: CampaignSpec, store: ResultStore, code_version: str
         )
 
 
+def check_one_campaign(spec: CampaignSpec, store: ResultStore) -> None:
+    """ValueError if the store holds finished runs of another campaign: both would write the
+    same summary.json, report.html, metrics.* and (same scenario, configuration, driver and
+    seed) traces/, so the other campaign's results would be silently replaced. Drive-session
+    runs (``extra.session``) keep their files apart and may share the folder."""
+    others: dict[str, int] = {}
+    for row in store.runs():
+        if row["campaign"] == spec.name or row["status"] != "done":
+            continue
+        if "session" in json.loads(row["extra"] or "{}"):
+            continue  # a drive session's run: OUT/traces/drive/<session>/
+        others[row["campaign"]] = others.get(row["campaign"], 0) + 1
+    if others:
+        held = ", ".join(f"{name!r} ({n} finished runs)" for name, n in sorted(others.items()))
+        raise ValueError(
+            f"{store.path}: this output folder holds campaign {held}; campaign {spec.name!r} "
+            "would overwrite its summary, report, exports and traces: one campaign per output "
+            "folder, choose another --out (or give this campaign the same name to resume it)"
+        )
+
+
 def check_names(values: list[str], allowed: tuple[str, ...], what: str) -> list[str]:
     """``values`` if each is in ``allowed`` and none repeats; else ValueError naming them."""
     bad = [v for v in values if v not in allowed]
@@ -606,6 +627,7 @@ __all__ = [
     "check_campaign",
     "check_configurations",
     "check_label",
+    "check_one_campaign",
     "check_stored_files",
     "code_version",
     "file_sources",

@@ -35,7 +35,7 @@ from aerohandling.evaluation.metrics import (
     metric_source,
 )
 
-from .campaign import CampaignSpec, check_stored_files
+from .campaign import CampaignSpec, check_one_campaign, check_stored_files
 from .store import KEY_FIELDS, ResultStore, RunKey, RunResult, StoreError
 from .traces import TRACE_CHANNELS, keeps_series, out_path, run_file_name, save_trace, trace_path
 
@@ -177,6 +177,7 @@ def run_campaign(
         raise ValueError(f"unknown backend {backend!r}: allowed {list(BACKENDS)}")
     keys = spec.runs(code_version)
     done = store.done_keys(spec.name)
+    check_one_campaign(spec, store)  # another campaign's outputs would be replaced
     check_stored_files(spec, store, code_version)  # a changed configuration file: refuse
     todo = [k for k in keys if k.as_tuple() not in done]
     first_seed = spec.seed_list[0]

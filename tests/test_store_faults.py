@@ -351,3 +351,21 @@ def test_kill_at_a_random_point_then_resume(tmp_path):
 @pytest.mark.slow
 def test_kill_at_several_random_points_then_resume(tmp_path):
     _kill_and_resume(tmp_path, kills=4, seed=2)
+
+
+def test_a_second_campaign_in_the_same_out_is_refused(tmp_path, capsys):
+    """Campaigns 'tiny' and 'other' write the same summary.json, report.html and trace names:
+    the second must be refused before it replaces anything, and 'tiny' still resumes."""
+    out = tmp_path / "out"
+    one = _campaign(tmp_path, seeds=1)
+    assert _evaluate(one, out) == 0
+    before = _snapshot(out)
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump({**TINY, "seeds": 1, "name": "other"}))
+    capsys.readouterr()
+    assert _evaluate(str(other), out) == 2
+    err = capsys.readouterr().err
+    assert "holds campaign 'tiny' (2 finished runs)" in err and "choose another --out" in err
+    assert "Traceback" not in err
+    assert _snapshot(out) == before
+    assert _evaluate(one, out) == 0  # the same campaign resumes
