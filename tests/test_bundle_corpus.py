@@ -608,7 +608,7 @@ def test_malformed_bundle_refused_by_the_cli(case, bases, tmp_path, capsys):
     csv, side = _copy(bases, kind, tmp_path, gz)
     mutate(csv, side)
     out = tmp_path / "out"
-    _sentinel(out)
+    before = _sentinel(out)
     rc = main(["identify", str(csv), "--model", MODEL[kind], "--out", str(out), "--no-progress"])
     cap = capsys.readouterr()
     assert rc == 2, (case, cap.err)
@@ -625,7 +625,7 @@ def test_ambiguous_or_missing_data_file_refused(bases, tmp_path, capsys):
     csv, side = _copy(bases, "fo", tmp_path)
     (tmp_path / "fo.csv.gz").write_bytes(gzip.compress(csv.read_bytes()))
     out = tmp_path / "out"
-    _sentinel(out)
+    before = _sentinel(out)
     for arg, words in ((tmp_path / "fo", ["fo.csv", "fo.csv.gz", "name one"]),
                        (tmp_path / "gone.json", ["gone.csv", "data file not found"])):  # fmt: skip
         rc = main(["identify", str(arg), "--model", "qum", "--out", str(out), "--no-progress"])
