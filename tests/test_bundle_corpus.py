@@ -675,6 +675,8 @@ ACCEPTED: dict[str, tuple[str, dict[str, tuple[float, str]]]] = {
     "pressure in kPa": ("loads", {"p_L1": (1e-3, "kPa")}),
     "spelling variants": ("veh", {"ay": (1.0, "m/s2"), "r": (1.0, "rad s^-1")}),
     "angle declared 1 (rad in SI)": ("fo", {"theta": (1.0, "1")}),
+    "yaw rate declared 1/s (rad/s in SI)": ("veh", {"r": (1.0, "1/s")}),
+    "yaw rate declared s^-1": ("veh", {"r": (1.0, "s^-1")}),
 }
 
 

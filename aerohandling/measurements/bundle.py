@@ -362,6 +362,8 @@ def _conversion(
         return (expected[0] if expected else "1"), 1.0, None  # undeclared: the contract unit
     if not isinstance(declared, str):
         raise BundleError(f"{where}: {what} must be a unit string, got {declared!r}")
+    if U.normalise(declared) in ("1/s", "s^-1") and "rad/s" in expected:
+        return "rad/s", 1.0, declared  # a yaw rate declared "1/s": rad/s in SI (rad is 1)
     u = U.lookup(declared)
     if u is None:
         raise BundleError(
