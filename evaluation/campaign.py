@@ -222,7 +222,7 @@ class CampaignSpec(BaseModel):
         first: dict[int, int] = {}
         for i, seed in enumerate(v):
             if not seed_int(seed):
-                raise ValueError(f"seeds[{i}] = {short_repr(seed)}: a seed is {rng} (not a bool)")
+                raise ValueError(f"seeds[{i}] = {short_repr(seed)}: a seed is {rng}, not a bool")
             if seed in first:
                 raise ValueError(
                     f"seeds[{i}] = {seed} repeats seeds[{first[seed]}]: seeds must be distinct"

@@ -125,7 +125,7 @@ M = TypeVar("M", bound=BaseModel)
 
 
 _REPR = reprlib.Repr()
-_REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxstring = 2, 8, 8, 120
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxstring = 1, 8, 8, 120
 _REPR.maxlong = _REPR.maxother = 120
 
 
