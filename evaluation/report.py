@@ -33,7 +33,7 @@ from aerohandling.core.report import (
 from .campaign import CampaignSpec
 from .metrics import get_metric
 from .stats import claim_drivers
-from .traces import load_traces
+from .traces import load_npz, load_traces
 
 VERDICT_COLOURS = {"improved": "#2e7d32", "worse": "#c62828", "unchanged": "#616161"}
 RUN_COUNTS = {
@@ -69,8 +69,7 @@ def _aero_psds(out_dir: Path) -> dict[tuple[str, str], list[dict[str, np.ndarray
     out: dict[tuple[str, str], list[dict[str, np.ndarray]]] = {}
     for p in sorted((out_dir / "aero_psd").glob("*.npz")):
         scenario, cfg, drv, seed = p.stem.split("__")
-        with np.load(p) as z:
-            d = {k: z[k] for k in z.files}
+        d = load_npz(p)
         d["driver"], d["seed"] = drv, seed
         out.setdefault((scenario, unquote(cfg)), []).append(d)
     return out

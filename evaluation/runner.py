@@ -139,6 +139,18 @@ def _write_files(out_dir: Path, out: RunOutput) -> None:
         ) from None
 
 
+def _intact(path: Path) -> bool:
+    """Whether ``path`` is an .npz whose zip directory reads (a truncated or overwritten file
+    is regenerated like a missing one; the directory is at the end, so this reads little)."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            return bool(z.namelist())
+    except (OSError, zipfile.BadZipFile, ValueError, EOFError):
+        return False
+
+
 def missing_files(
     spec: CampaignSpec, store: ResultStore, out_dir: Path, code_version: str, series: str
 ) -> dict[tuple, tuple[RunKey, bool]]:
@@ -154,8 +166,8 @@ def missing_files(
             continue
         wrote = json.loads(row["extra"] or "{}").get("trace")
         want_trace = keeps_series(series, key, first_seed) if wrote is None else bool(wrote)
-        no_trace = want_trace and not trace_path(out_dir, key).is_file()
-        if no_trace or not aero_psd_path(out_dir, key).is_file():
+        no_trace = want_trace and not _intact(trace_path(out_dir, key))
+        if no_trace or not _intact(aero_psd_path(out_dir, key)):
             out[key.as_tuple()] = (key, no_trace)
     return out
 

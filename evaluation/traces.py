@@ -17,6 +17,8 @@ one plain file name or a path that would resolve outside ``--out``.
 from __future__ import annotations
 
 import re
+import zipfile
+import zlib
 from pathlib import Path
 from typing import TYPE_CHECKING
 from urllib.parse import quote, unquote
@@ -95,7 +97,6 @@ def load_traces(
     """The time series in ``out_dir/traces`` of one seed per (scenario, configuration,
     driver): ``seed``, or the lowest seed present when None. Files of other names are
     ignored."""
-    import numpy as np
 
     chosen: dict[tuple[str, str, str], tuple[int, Path]] = {}
     for p in sorted((Path(out_dir) / "traces").glob("*.npz")):
@@ -109,9 +110,23 @@ def load_traces(
             chosen[group] = (s, p)
     out = {}
     for group, (_, p) in sorted(chosen.items()):
-        with np.load(p) as z:
-            out[group] = {k: z[k] for k in z.files}
+        out[group] = load_npz(p)
     return out
+
+
+def load_npz(path: Path) -> dict[str, np.ndarray]:
+    """The arrays of a run's .npz (trace or aero spectra); OutputPathError naming the file
+    and the fix if it cannot be read (truncated, overwritten, a flipped byte)."""
+    import numpy as np
+
+    try:
+        with np.load(path) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as err:
+        raise OutputPathError(
+            f"{path}: unreadable run file ({type(err).__name__}: {err}); delete it and rerun "
+            "the same command: the run is repeated and its file written again"
+        ) from None
 
 
 __all__ = [
@@ -120,6 +135,7 @@ __all__ = [
     "OutputPathError",
     "TRACE_CHANNELS",
     "keeps_series",
+    "load_npz",
     "load_traces",
     "out_path",
     "run_file_name",

@@ -369,3 +369,29 @@ def test_a_second_campaign_in_the_same_out_is_refused(tmp_path, capsys):
     assert "Traceback" not in err
     assert _snapshot(out) == before
     assert _evaluate(one, out) == 0  # the same campaign resumes
+
+
+def test_a_truncated_or_overwritten_run_file_is_regenerated(tmp_path, capsys):
+    """A trace cut short (a copy that failed) or a spectra file overwritten by junk is
+    repeated on resume like a missing one, not a BadZipFile traceback in the report; a file
+    corrupted inside (a flipped byte) is refused naming it and the fix."""
+    out = tmp_path / "out"
+    campaign = _campaign(tmp_path)
+    assert _evaluate(campaign, out) == 0
+    trace = out / "traces" / "straight__baseline__ol__seed0.npz"
+    good = trace.read_bytes()
+    trace.write_bytes(good[:100])
+    (out / "aero_psd" / "straight__baseline__ol__1.npz").write_bytes(b"junk\n")
+    capsys.readouterr()
+    assert _evaluate(campaign, out) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["run_counts"]["regenerated"] == 2 and doc["run_counts"]["ran"] == 0
+    assert trace.read_bytes() == good  # bit-identical
+    _assert_complete(out)
+    flipped = bytearray(good)
+    flipped[len(flipped) // 3] ^= 0xFF
+    trace.write_bytes(bytes(flipped))
+    assert _evaluate(campaign, out) == 2
+    err = capsys.readouterr().err
+    assert str(trace) in err and "unreadable run file" in err and "delete it" in err
+    assert "Traceback" not in err
