@@ -33,7 +33,7 @@ from aerohandling.core.report import (
 from .campaign import CampaignSpec
 from .metrics import get_metric
 from .stats import claim_drivers
-from .traces import load_traces
+from .traces import load_npz, load_traces
 
 VERDICT_COLOURS = {"improved": "#2e7d32", "worse": "#c62828", "unchanged": "#616161"}
 RUN_COUNTS = {
@@ -69,8 +69,7 @@ def _aero_psds(out_dir: Path) -> dict[tuple[str, str], list[dict[str, np.ndarray
     out: dict[tuple[str, str], list[dict[str, np.ndarray]]] = {}
     for p in sorted((out_dir / "aero_psd").glob("*.npz")):
         scenario, cfg, drv, seed = p.stem.split("__")
-        with np.load(p) as z:
-            d = {k: z[k] for k in z.files}
+        d = load_npz(p)
         d["driver"], d["seed"] = drv, seed
         out.setdefault((scenario, unquote(cfg)), []).append(d)
     return out
@@ -293,7 +292,8 @@ def _paired_figs(spec: CampaignSpec, summary: dict[str, Any], per_seed: dict) ->
         ax1.set_xlim(-0.6, len(drivers) * (ncfg + 1) - 1.4)
         ax1.set_ylabel(f"{metric} {_unit(unit)}")
         ax1.set_title(f"{attr}: {metric}, every seed", fontsize=10)
-        ax1.legend(fontsize=8, loc="best")
+        if ax1.get_legend_handles_labels()[0]:  # no finite mean: no legend, no warning
+            ax1.legend(fontsize=8, loc="best")
         # paired differences
         labels, k = [], 0
         for drv in drivers:

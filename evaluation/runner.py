@@ -38,7 +38,7 @@ from aerohandling.evaluation.metrics import (
     metric_source,
 )
 
-from .campaign import CampaignSpec, check_stored_files
+from .campaign import CampaignSpec, check_one_campaign, check_stored_files
 from .store import KEY_FIELDS, ResultStore, RunKey, RunResult, StoreError
 from .traces import TRACE_CHANNELS, keeps_series, out_path, run_file_name, save_trace, trace_path
 
@@ -142,6 +142,18 @@ def _write_files(out_dir: Path, out: RunOutput) -> None:
         ) from None
 
 
+def _intact(path: Path) -> bool:
+    """Whether ``path`` is an .npz whose zip directory reads (a truncated or overwritten file
+    is regenerated like a missing one; the directory is at the end, so this reads little)."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            return bool(z.namelist())
+    except (OSError, zipfile.BadZipFile, ValueError, EOFError):
+        return False
+
+
 def missing_files(
     spec: CampaignSpec, store: ResultStore, out_dir: Path, code_version: str, series: str
 ) -> dict[tuple, tuple[RunKey, bool]]:
@@ -157,8 +169,8 @@ def missing_files(
             continue
         wrote = json.loads(row["extra"] or "{}").get("trace")
         want_trace = keeps_series(series, key, first_seed) if wrote is None else bool(wrote)
-        no_trace = want_trace and not trace_path(out_dir, key).is_file()
-        if no_trace or not aero_psd_path(out_dir, key).is_file():
+        no_trace = want_trace and not _intact(trace_path(out_dir, key))
+        if no_trace or not _intact(aero_psd_path(out_dir, key)):
             out[key.as_tuple()] = (key, no_trace)
     return out
 
@@ -180,6 +192,7 @@ def run_campaign(
         raise ValueError(f"unknown backend {backend!r}: allowed {list(BACKENDS)}")
     keys = spec.runs(code_version)
     done = store.done_keys(spec.name)
+    check_one_campaign(spec, store)  # another campaign's outputs would be replaced
     check_stored_files(spec, store, code_version)  # a changed configuration file: refuse
     todo = [k for k in keys if k.as_tuple() not in done]
     first_seed = spec.seed_list[0]

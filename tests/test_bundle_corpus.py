@@ -564,6 +564,35 @@ REFUSED: dict[str, tuple[str, bool, Callable[[Path, Path], None], list[str]]] = 
     "constant output": ("fo", False, column("CZ", lambda v, r: "0.12"), ["'CZ'", "constant"]),
     "dead load channel": ("loads", False, column("CMX", lambda v, r: "0"), ["'CMX'", "constant"]),
     "motionless shaker": ("fo", False, column("z", lambda v, r: "0"), ["'z'"]),
+    # review: exports from other tools
+    "tab-separated": (
+        "veh",
+        False,
+        lines(lambda ls: [x.replace(",", "\t") for x in ls]),
+        ["one column separated by tab", "comma-separated"],
+    ),
+    "semicolon-separated": (
+        "veh",
+        False,
+        lines(lambda ls: [x.replace(",", ";") for x in ls]),
+        ["separated by ';'", "comma-separated"],
+    ),
+    "semicolon and decimal comma": (
+        "veh",
+        False,
+        lines(
+            lambda ls: (
+                [ls[0].replace(",", ";")] + [x.replace(",", ";").replace(".", ",") for x in ls[1:]]
+            )
+        ),
+        ["separated by ';'", "decimal point"],
+    ),  # fmt: skip
+    "comment line first": (
+        "veh",
+        False,
+        lines(lambda ls: ["# logged 2024-05-01"] + ls),
+        ["line 1 is a comment", "header", "description"],
+    ),
 }
 
 
@@ -647,6 +676,8 @@ ACCEPTED: dict[str, tuple[str, dict[str, tuple[float, str]]]] = {
     "pressure in kPa": ("loads", {"p_L1": (1e-3, "kPa")}),
     "spelling variants": ("veh", {"ay": (1.0, "m/s2"), "r": (1.0, "rad s^-1")}),
     "angle declared 1 (rad in SI)": ("fo", {"theta": (1.0, "1")}),
+    "yaw rate declared 1/s (rad/s in SI)": ("veh", {"r": (1.0, "1/s")}),
+    "yaw rate declared s^-1": ("veh", {"r": (1.0, "s^-1")}),
 }
 
 
@@ -908,3 +939,48 @@ def test_random_corruptions_give_a_bundle_error_or_a_valid_bundle(bases, tmp_pat
             except BundleError:
                 refused += 1
     assert refused > len(cases) // 2
+
+
+@pytest.mark.parametrize("fail_at", [1, 2])
+def test_full_disk_while_writing_outputs_changes_nothing(tmp_path, monkeypatch, fail_at):
+    """ENOSPC on the JSON or on the report: the old pair stays byte-identical, no staged file
+    is left, and the error (an OutputDirError, exit 2 at the CLI) names --out and the cause."""
+    import errno
+    import types
+
+    from aerohandling.core.files import OutputDirError, atomic_write_text
+    from identification import api
+
+    out = tmp_path / "out"
+    _sentinel(out)
+    (out / "identification.json").write_text('{"old": true}')
+    (out / "report.html").write_text("<p>old</p>")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    calls = []
+
+    def write(path, text):
+        calls.append(path)
+        if len(calls) == fail_at:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return atomic_write_text(path, text)
+
+    monkeypatch.setattr(api, "atomic_write_text", write)
+    monkeypatch.setattr(api, "render_html", lambda *a: "<p>new</p>")
+    ident = types.SimpleNamespace(json_text='{"new": true}', session=None, result=None,
+                                  report=None)  # fmt: skip
+    with pytest.raises(OutputDirError, match=r"--out .*No space left on device.*nothing in it"):
+        api.write_outputs(ident, out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    fresh = tmp_path / "fresh"
+    calls.clear()
+    with pytest.raises(OutputDirError):
+        api.write_outputs(ident, fresh)
+    assert not fresh.exists()
+    monkeypatch.setattr(api, "atomic_write_text", atomic_write_text)
+    api.write_outputs(ident, out)
+    assert (out / "report.html").read_text() == "<p>new</p>"
+    assert sorted(p.name for p in out.iterdir()) == [
+        "identification.json",
+        "keep.txt",
+        "report.html",
+    ]

@@ -399,3 +399,47 @@ def test_drive_is_refused_while_another_process_writes_the_folder(tmp_path, caps
         err = capsys.readouterr().err
         assert "in use by another aerohandling process" in err and f"pid {os.getpid()}" in err
         assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_a_second_campaign_in_the_same_out_is_refused(tmp_path, capsys):
+    """Campaigns 'tiny' and 'other' write the same summary.json, report.html and trace names:
+    the second must be refused before it replaces anything, and 'tiny' still resumes."""
+    out = tmp_path / "out"
+    one = _campaign(tmp_path, seeds=1)
+    assert _evaluate(one, out) == 0
+    before = _snapshot(out)
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump({**TINY, "seeds": 1, "name": "other"}))
+    capsys.readouterr()
+    assert _evaluate(str(other), out) == 2
+    err = capsys.readouterr().err
+    assert "holds campaign 'tiny' (2 finished runs)" in err and "choose another --out" in err
+    assert "Traceback" not in err
+    assert _snapshot(out) == before
+    assert _evaluate(one, out) == 0  # the same campaign resumes
+
+
+def test_a_truncated_or_overwritten_run_file_is_regenerated(tmp_path, capsys):
+    """A trace cut short (a copy that failed) or a spectra file overwritten by junk is
+    repeated on resume like a missing one, not a BadZipFile traceback in the report; a file
+    corrupted inside (a flipped byte) is refused naming it and the fix."""
+    out = tmp_path / "out"
+    campaign = _campaign(tmp_path)
+    assert _evaluate(campaign, out) == 0
+    trace = out / "traces" / "straight__baseline__ol__seed0.npz"
+    good = trace.read_bytes()
+    trace.write_bytes(good[:100])
+    (out / "aero_psd" / "straight__baseline__ol__1.npz").write_bytes(b"junk\n")
+    capsys.readouterr()
+    assert _evaluate(campaign, out) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["run_counts"]["regenerated"] == 2 and doc["run_counts"]["ran"] == 0
+    assert trace.read_bytes() == good  # bit-identical
+    _assert_complete(out)
+    flipped = bytearray(good)
+    flipped[len(flipped) // 3] ^= 0xFF
+    trace.write_bytes(bytes(flipped))
+    assert _evaluate(campaign, out) == 2
+    err = capsys.readouterr().err
+    assert str(trace) in err and "unreadable run file" in err and "delete it" in err
+    assert "Traceback" not in err
