@@ -96,17 +96,26 @@ _FIXED_ENV = {"privileged_info", "configuration", "scenario"}
 MAX_SEEDS = 10_000
 MAX_RUNS = 100_000
 LABEL_MAX = 40
-_LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+_LABEL = re.compile(r"[A-Za-z0-9]([A-Za-z0-9_.-]*[A-Za-z0-9_-])?")
+#: names Windows reserves for devices (with or without an extension): a results folder
+#: copied there must still open
+_RESERVED = re.compile(r"(con|prn|aux|nul|com[0-9]|lpt[0-9])(\..*)?", re.IGNORECASE)
 #: campaign, driver and scenario labels end up in file names (traces/, aero_psd/)
 LABEL_RULE = (
-    f"letters, digits, '_', '.', '-', starting with a letter or digit, at most {LABEL_MAX} "
-    "characters, no '__' (it separates the parts of a trace file name)"
+    f"letters, digits, '_', '.', '-', starting with a letter or digit and not ending with '.', "
+    f"at most {LABEL_MAX} characters, no '__' (it separates the parts of a trace file name), "
+    "not a device name such as CON or NUL"
 )
 
 
 def check_label(value: str) -> str:
     """``value`` if it is a safe label (:data:`LABEL_RULE`), else ValueError naming it."""
-    if not (_LABEL.fullmatch(value) and "__" not in value and len(value) <= LABEL_MAX):
+    if not (
+        _LABEL.fullmatch(value)
+        and "__" not in value
+        and len(value) <= LABEL_MAX
+        and not _RESERVED.fullmatch(value)
+    ):
         raise ValueError(f"label {value!r} is not allowed: use {LABEL_RULE}")
     return value
 
