@@ -101,7 +101,7 @@ CASES = [
     ("drive-joystick-negative", "drive --joystick -1 --out {out}", ["--joystick", "-1"]),
     # identify
     ("identify-missing", "identify {out}/x.csv --model qum --out {out}", ["x.csv", "not found"]),
-    ("identify-folder", "identify {dir} --model qum --out {out}", ["d.csv", "not found"]),
+    ("identify-folder", "identify {dir} --model qum --out {out}", ["is a folder", "NAME.csv"]),
     ("identify-model", "identify {bundle} --model nope --out {out}", ["--model", "'nope'"]),
     ("identify-max-steps", "identify {bundle} --model qum --max-steps -1 --out {out}",
      ["--max-steps", "-1"]),
