@@ -145,6 +145,7 @@ def test_scripted_session_end_to_end_and_reproducible(files, capsys):
     assert doc["sessions"][0]["drivers"] == ["script:demo_run"]
 
 
+@pytest.mark.slow  # real-time pacing; the unpaced session is test_scripted_session_end_to_end...
 def test_paced_and_unpaced_runs_store_identical_records(files):
     """Inputs are tied to control steps, not to the clock: real-time pacing (simulated clock,
     and the real one) records exactly what the unpaced run records."""
@@ -200,6 +201,7 @@ def test_an_input_at_t_reaches_the_step_that_starts_at_t(tmp_path):
             assert sw[31] == pytest.approx(-0.001 * math.radians(450), rel=1e-5)
 
 
+@pytest.mark.slow
 def test_a_script_session_ignores_real_devices(files):
     """A script's session reads only scripted events (a key pressed in its window does not
     steer), so the record is the script's."""

@@ -331,7 +331,8 @@ CAL_BANDS_ST = [
 ]
 
 
-@pytest.mark.parametrize("pressures", [pytest.param(False, marks=pytest.mark.slow), True])
+@pytest.mark.slow  # reduced variant: test_calibration_of_a_scale_model_record_with_balance
+@pytest.mark.parametrize("pressures", [False, True])
 def test_calibration_reproduces_the_measured_psd(tmp_path, pressures):
     truth = _truth()
     sc = fl.load_scale("full")

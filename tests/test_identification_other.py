@@ -51,6 +51,7 @@ def test_comma2k19_traces_sensor_bias_and_reports_before_after(comma):
     assert "can_imu_skew_s" in prof
 
 
+@pytest.mark.slow
 def test_synthetic_vehicle_skew_recovered():
     syn = vehicle_test("time_delay", "large", seed=11)
     rep = identify(syn.bundle, "single_track").report
@@ -76,6 +77,7 @@ def test_vehicle_without_wheelbase_refused(tmp_path, capsys):
 # ----------------------------------------------------------------------------- loads
 
 
+@pytest.mark.slow
 def test_load_series_line_found_end_to_end(tmp_path, capsys):
     syn = load_series("periodic_disturbance", "large", (40.0,), seed=2, duration=10.0)
     csv = write(syn, tmp_path / "loads.csv")
@@ -105,7 +107,7 @@ def test_load_series_resonance_fixed_in_hz():
             ["added_mass", "drift", "sensor_resonance", "periodic_disturbance"], 6,
             marks=pytest.mark.slow,
         ),
-        (["added_mass"], 1),
+        pytest.param(["added_mass"], 1, marks=pytest.mark.slow),
     ],
 )  # fmt: skip
 def test_reduced_detection_benchmark(effects, nulls):  # nulls: per noise colour

@@ -59,8 +59,15 @@ def test_rollouts_with_the_same_seed_are_identical(driver: LearnedDriver) -> Non
         assert np.array_equal(r1[key], r2[key])
 
 
-@pytest.mark.parametrize("configuration", ["baseline", "combi_lamp_vg"])
-@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize(
+    "configuration,seed",
+    [
+        ("combi_lamp_vg", 0),  # the fast suite's one; the others run in .ci/run
+        pytest.param("baseline", 0, marks=pytest.mark.slow),
+        pytest.param("baseline", 1, marks=pytest.mark.slow),
+        pytest.param("combi_lamp_vg", 1, marks=pytest.mark.slow),
+    ],
+)
 def test_keeps_the_lane_for_60_s(driver: LearnedDriver, configuration: str, seed: int) -> None:
     r = rollout(driver, seed=seed, duration=60.0, configuration=configuration)
     assert r.completed and r.steps == 6000

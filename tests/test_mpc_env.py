@@ -9,7 +9,9 @@ from aerohandling.drivers.mpc import MPCDriver
 from aerohandling.drivers.rollout import rollout
 
 
-@pytest.mark.parametrize("configuration", ["baseline", "combi_lamp_vg"])
+@pytest.mark.parametrize(
+    "configuration", [pytest.param("baseline", marks=pytest.mark.slow), "combi_lamp_vg"]
+)
 def test_mpc_keeps_the_lane_60_s(configuration):
     driver = MPCDriver()
     rec = rollout(driver, seed=3, duration=60.0, configuration=configuration, road_class="A",

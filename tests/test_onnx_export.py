@@ -124,6 +124,7 @@ def test_cli_hook_errors(args: list[str], message: str, capsys) -> None:
     assert re.search(message, err)
 
 
+@pytest.mark.slow  # the PPO export tests stay in the fast suite
 def test_sac_policy_exports_too(tmp_path: Path) -> None:
     """SAC's deterministic action is tanh of the actor's mean (untrained weights suffice)."""
     from stable_baselines3 import SAC

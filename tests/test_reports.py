@@ -260,6 +260,7 @@ def _ident_page(bundle, model: str, tmp_path: Path) -> tuple[dict, str, _Reader]
     return ident.report, html, check_page(html)
 
 
+@pytest.mark.slow  # the vehicle and load reports stay in the fast suite
 def test_identification_report_forced(tmp_path):
     if not EXAMPLE.exists():
         pytest.skip("example data missing")
@@ -288,7 +289,7 @@ def test_identification_report_forced(tmp_path):
     assert "against time in s" in alts and "frequency in Hz" in alts
 
 
-@pytest.mark.parametrize("kind", ["vehicle", "loads"])
+@pytest.mark.parametrize("kind", ["vehicle", pytest.param("loads", marks=pytest.mark.slow)])
 def test_identification_report_vehicle_and_loads(tmp_path, kind):
     from aerohandling.identification.synth import load_series, vehicle_test
 

@@ -356,6 +356,7 @@ def _kill_and_resume(tmp_path: Path, kills: int, seed: int) -> None:
     _assert_complete(out)
 
 
+@pytest.mark.slow  # the fast suite keeps test_kill_right_after_a_commit_loses_no_file
 def test_kill_at_a_random_point_then_resume(tmp_path):
     _kill_and_resume(tmp_path, kills=1, seed=1)
 
@@ -419,6 +420,7 @@ def test_a_second_campaign_in_the_same_out_is_refused(tmp_path, capsys):
     assert _evaluate(one, out) == 0  # the same campaign resumes
 
 
+@pytest.mark.slow  # a missing file's regeneration stays in the fast suite
 def test_a_truncated_or_overwritten_run_file_is_regenerated(tmp_path, capsys):
     """A trace cut short (a copy that failed) or a spectra file overwritten by junk is
     repeated on resume like a missing one, not a BadZipFile traceback in the report; a file
