@@ -70,6 +70,11 @@ class Verdict:
     reason: str = ""  # why an 'inconclusive' verdict could not be decided
 
 
+#: fewest paired seeds (finite on both sides) that decide a verdict; below it a verdict is
+#: ``inconclusive`` with its estimates shown: a bootstrap over 1-2 pairs has no real interval
+MIN_PAIRS = 3
+
+
 def _rng() -> np.random.Generator:
     return np.random.default_rng(20250101)
 
@@ -189,13 +194,18 @@ def summarise(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
                     continue
                 change, lo, hi = paired_relative_change(x, y, spec.bootstrap, spec.confidence)
                 diff, dlo, dhi = mean_ci(y[ok] - x[ok], spec.bootstrap, spec.confidence)
-                verdict = decide(vs.metric, lo, hi)
-                reason = (
-                    f"the relative change of {vs.metric} has no finite interval (the "
-                    f"reference mean {np.mean(x[ok]):.3g} is too close to zero)"
-                    if verdict == "inconclusive"
-                    else ""
-                )
+                verdict, reason = decide(vs.metric, lo, hi), ""
+                if int(ok.sum()) < MIN_PAIRS:  # the estimates stay, the decision does not
+                    verdict = "inconclusive"
+                    reason = (
+                        f"only {int(ok.sum())} paired seed(s) with finite {vs.metric}; a "
+                        f"verdict needs at least {MIN_PAIRS}"
+                    )
+                elif verdict == "inconclusive":
+                    reason = (
+                        f"the relative change of {vs.metric} has no finite interval (the "
+                        f"reference mean {np.mean(x[ok]):.3g} is too close to zero)"
+                    )
                 verdicts.append(
                     Verdict(
                         attr,

@@ -363,12 +363,24 @@ def test_a_declared_verdict_without_data_is_inconclusive_not_dropped():
         mpc["verdict"] == "inconclusive"
         and "not finite on any of the 2 paired seeds" in (mpc["reason"])
     )
-    ok = summary_json(spec, summarise(spec, rows("baseline", 0.01) + rows("combi_lamp_vg", 0.02)))
+    two = summary_json(spec, summarise(spec, rows("baseline", 0.01) + rows("combi_lamp_vg", 0.02)))
+    mpc = next(
+        x for x in two["verdicts"] if x["attribute"] == "straight_line_stability"
+        and x["driver"] == "mpc"
+    )  # fmt: skip
+    # two pairs: the estimates are shown, but they decide nothing
+    assert mpc["verdict"] == "inconclusive" and mpc["n_pairs"] == 2
+    assert "only 2 paired seed(s)" in mpc["reason"] and "at least 3" in mpc["reason"]
+    assert mpc["relative_change"] == pytest.approx(1.0)
+    spec = CampaignSpec.model_validate({**DEFAULT, "seeds": 3})
+    three = [{**r, "seed": 2} for r in rows("baseline", 0.01) + rows("combi_lamp_vg", 0.02)][::2]
+    ok = summary_json(spec, summarise(spec, rows("baseline", 0.01) + rows("combi_lamp_vg", 0.02)
+                                      + three))  # fmt: skip
     mpc = next(
         x for x in ok["verdicts"] if x["attribute"] == "straight_line_stability"
         and x["driver"] == "mpc"
     )  # fmt: skip
-    assert mpc["verdict"] == "worse" and mpc["reason"] == "" and mpc["n_pairs"] == 2
+    assert mpc["verdict"] == "worse" and mpc["reason"] == "" and mpc["n_pairs"] == 3
 
 
 def test_output_paths_stay_inside_out(tmp_path):

@@ -299,11 +299,13 @@ def test_campaign_with_custom_driver_metric_and_files(campaign):
     mz = {c: np.std(traces[("straight", c, "ep")]["M_z_aero"]) for c in CAMPAIGN["configurations"]}
     assert mz["cfgs/baseline_copy.yaml"] == mz["baseline"]
     assert mz["cfgs/vg_large.yaml"] < mz["combi_lamp_vg"] < mz["baseline"]
-    # the verdict on the custom metric: the copy is exactly unchanged
+    # the verdict on the custom metric: the copy's change is exactly zero; one seed decides
+    # nothing (evaluation.stats.MIN_PAIRS), so the verdict says so
     with ResultStore(out / "results.sqlite") as store:
         verdicts = summarise(spec, store.metric_rows("ext"))["verdicts"]
     v = {(x.configuration, x.driver): x for x in verdicts}
-    assert v[("cfgs/baseline_copy.yaml", "ep")].verdict == "unchanged"
+    assert v[("cfgs/baseline_copy.yaml", "ep")].verdict == "inconclusive"
+    assert "only 1 paired seed(s)" in v[("cfgs/baseline_copy.yaml", "ep")].reason
     assert v[("cfgs/baseline_copy.yaml", "ep")].relative_change == 0.0
     assert v[("cfgs/vg_large.yaml", "ep")].metric == "lane_offset_peak"
 
