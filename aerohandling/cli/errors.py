@@ -111,9 +111,6 @@ def _resumable(args: argparse.Namespace) -> bool:
 
 def user_message(err: BaseException, args: argparse.Namespace) -> str | None:
     """The one-line message for bad input or an environment fault; None for a bug."""
-    store = sys.modules.get("aerohandling.evaluation.store")
-    if store is not None and isinstance(err, store.StoreError):
-        return str(err)
     pydantic_core = sys.modules.get("pydantic_core")
     if pydantic_core is not None and isinstance(err, pydantic_core.ValidationError):
         from aerohandling.core.config import format_validation_error
