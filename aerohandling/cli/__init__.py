@@ -52,10 +52,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         from aerohandling.evaluation.hil.cli import cmd_ratings
 
         return cmd_ratings(args)
-    from aerohandling.core.files import check_writable_dir
     from aerohandling.evaluation.evaluate import DEFAULT_OUT, evaluate, verdict_table
 
-    check_writable_dir(args.out or DEFAULT_OUT, "--out")  # before the campaign's first run
     exports = tuple(e for e in args.export.split(",") if e) if args.export else ()
     summary = evaluate(
         campaign=args.campaign,
@@ -84,10 +82,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
-    from aerohandling.core.files import check_writable_dir
     from aerohandling.identification import run_identify
 
-    check_writable_dir(args.out, "--out")  # before the fit, not after it
     ident = run_identify(
         args.data, args.model, args.out, max_steps=args.max_steps, progress=not args.no_progress
     )
