@@ -139,8 +139,7 @@ def _kept(args: argparse.Namespace) -> str:
 def os_message(err: OSError, args: argparse.Namespace) -> str:
     """An OSError as what went wrong, where (its file, else the command's output folder) and
     what to do."""
-    path = err.filename if err.filename is not None else None
-    where = str(path) if path is not None else _target(args)
+    where = str(err.filename) if err.filename is not None else _target(args)
     if err.filename2 is not None:
         where = f"{err.filename} -> {err.filename2}"
     reason = err.strerror or type(err).__name__
@@ -207,8 +206,9 @@ def interrupted_hint(args: argparse.Namespace) -> str:
 
 
 def latest_checkpoint(folder: Path) -> Path | None:
-    """The whole checkpoint with the most steps in ``folder`` (``ckpt_<steps>_steps.zip``):
-    SB3 writes checkpoints in place, so the one Ctrl-C cut short is passed over."""
+    """The whole checkpoint with the most steps in ``folder`` (``ckpt_<steps>_steps.zip``).
+    Checkpoints are written atomically now, but one cut short in place by an older version
+    (or damaged since) is passed over."""
     import zipfile
 
     found = []
