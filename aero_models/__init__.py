@@ -1,5 +1,9 @@
 """Aerodynamic load models: transient (QUM/FUM), lateral quasi-steady, wake fluctuations, wind."""
 
+# threading layer, wait policy and cache dir, before any kernel is decorated
+import aerohandling.core.numba_setup  # noqa: F401
+
+# isort: split
 from aerohandling.aero_models.coefficients import (
     coefficients_to_loads,
     dynamic_pressure,

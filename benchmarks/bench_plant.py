@@ -1,21 +1,47 @@
-"""Plant throughput: one car and N = 1024 cars, with peers measured in the same run.
+"""Plant throughput: one car and N cars, threading layers against the serial kernel, idle and
+loaded, and the numba compile time of a campaign (cold cache and warm).
 
-Prints medians over repeats. Targets (issue "Foundation"): one plant step (single track +
-ride + steering, nonlinear tyres) <= 25 us for one car; >= 2 M vehicle-steps/s at N = 1024.
-Peers: commonroad-vehicle-models' single-track model integrated with scipy odeint for 10 s
-(domain.md quotes ~1.1 ms), and the raw numpy limit of a batched linear 20-state step.
+Prints medians over repeats, every ratio against a reference measured in the same process.
+Sections written to benchmarks/results/performance.json (``benchmarks/_results.py``):
 
-Run: python benchmarks/bench_plant.py [--repeats 7]
+- ``plant``: one car (MF tyres / linear), N = 1024 vehicle-steps/s with linear (exact ZOH) and
+  MF (RK4) tyres, the parallel kernel under the policy ``aerohandling.core.threads`` picks and
+  the serial kernel, idle and at load 4 (two busy loops beside it), with the ratio
+  parallel / serial; the commonroad single-track + odeint peer for 10 s of one car.
+- ``threading``: the sweep behind that policy: N = 64..1024, each threading layer / wait
+  policy (omp with the default active wait, omp with OMP_WAIT_POLICY=PASSIVE, workqueue),
+  parallel / serial ratio idle and loaded. Each variant runs in its own process (a threading
+  layer is chosen once per process).
+- ``compile``: ``aerohandling.evaluation.warmup.compile_kernels()`` for the default campaign
+  in a fresh process with an empty numba cache (cold: compiles and writes the cache) and again
+  (warm: loads it).
+
+Run: python benchmarks/bench_plant.py [--repeats 7] [--skip-sweep] [--skip-compile]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
-from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+VARIANTS = {  # name: environment of the worker process
+    "omp": {"NUMBA_THREADING_LAYER": "omp", "OMP_WAIT_POLICY": "", "AEROHANDLING_THREADS": "numba"},
+    "omp_passive": {"NUMBA_THREADING_LAYER": "omp", "OMP_WAIT_POLICY": "PASSIVE"},
+    "workqueue": {"NUMBA_THREADING_LAYER": "workqueue"},
+}
+SWEEP_N = (64, 128, 256, 512, 1024)
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -27,69 +53,43 @@ def _median_time(fn, repeats: int) -> float:
     return float(np.median(out))
 
 
-def single_step_us(opts: PlantOptions, steps: int, repeats: int) -> float:
-    plant = VehiclePlant(load_vehicle(), 1, opts)
+def _plant(n: int, tyres: str, parallel: bool | None):
+    from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle
+
+    opts = PlantOptions(tyre_model="linear" if tyres == "linear" else "magic_formula")
+    opts.parallel = parallel
+    plant = VehiclePlant(load_vehicle(), n, opts)
     u = plant.zero_input()
-    u[0, 0] = 0.01
-    plant.step(u)
+    u[:, 0] = 0.01
+    plant.step(u)  # compile / load from the cache
+    return plant, u
+
+
+def rates(n: int, tyres: str, repeats: int, budget_steps: int) -> dict[str, float]:
+    """Vehicle-steps/s of the serial and the parallel kernel at ``n`` cars, interleaved
+    repeat by repeat (the same load for both); ``budget_steps`` vehicle-steps per repeat."""
+    steps = max(5, budget_steps // n)
+    runs = {k: _plant(n, tyres, k == "parallel") for k in ("serial", "parallel")}
+    times: dict[str, list[float]] = {k: [] for k in runs}
+    for _ in range(repeats):
+        for k, (plant, u) in runs.items():
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                plant.step(u)
+            times[k].append(time.perf_counter() - t0)
+    out = {k: n * steps / float(np.median(v)) for k, v in times.items()}
+    out["ratio"] = out["parallel"] / out["serial"]
+    return out
+
+
+def single_step_us(tyres: str, steps: int, repeats: int) -> float:
+    plant, u = _plant(1, tyres, None)
 
     def run():
         for _ in range(steps):
             plant.step(u)
 
     return _median_time(run, repeats) / steps * 1e6
-
-
-def batched_rate(n: int, opts: PlantOptions, steps: int, repeats: int) -> float:
-    plant = VehiclePlant(load_vehicle(), n, opts)
-    u = plant.zero_input()
-    u[:, 0] = 0.01
-    plant.step(u)
-
-    def run():
-        for _ in range(steps):
-            plant.step(u)
-
-    return n * steps / _median_time(run, repeats)
-
-
-def batched_with_wake(n: int, opts: PlantOptions, steps: int, repeats: int) -> float:
-    """Batched plant fed every step by the streaming wake-fluctuation generator."""
-    from aerohandling.aero_models.fluctuation import WakeFluctuationGenerator
-
-    params = load_vehicle()
-    plant = VehiclePlant(params, n, opts)
-    wake = WakeFluctuationGenerator("baseline", 33.33, opts.dt, list(range(n)), pressures=False)
-    a = params.aero
-    qa = 0.5 * a.air_density.value * 33.33**2 * a.frontal_area.value
-    qal = qa * a.length.value
-    u = plant.zero_input()
-    plant.step(u)
-
-    def run():
-        for _ in range(steps):
-            c = wake.step().C
-            u[:, 1] = qa * c[:, 0]
-            u[:, 2] = qal * c[:, 1] + a.ref_point_x.value * u[:, 1]
-            u[:, 3] = qal * c[:, 2] - a.ref_point_z.value * u[:, 1]
-            plant.step(u)
-
-    return n * steps / _median_time(run, repeats)
-
-
-def numpy_linear_limit(n: int, steps: int, repeats: int) -> float:
-    rng = np.random.default_rng(0)
-    ad = np.eye(20) + 1e-3 * rng.standard_normal((20, 20))
-    bd = rng.standard_normal((20, 9)) * 1e-3
-    x = np.zeros((n, 20))
-    u = np.zeros((n, 9))
-
-    def run():
-        nonlocal x
-        for _ in range(steps):
-            x = x @ ad.T + u @ bd.T
-
-    return n * steps / _median_time(run, repeats)
 
 
 def commonroad_10s_ms(repeats: int) -> float | None:
@@ -113,42 +113,134 @@ def commonroad_10s_ms(repeats: int) -> float | None:
     return _median_time(run, repeats) * 1e3
 
 
+@contextlib.contextmanager
+def busy_loops(k: int):
+    """``k`` busy processes beside the measurement (``yes > /dev/null``), ended after it."""
+    procs = [subprocess.Popen(["yes"], stdout=subprocess.DEVNULL) for _ in range(k)]
+    try:
+        time.sleep(1.0)  # let them take their cores
+        yield
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
+
+
+def _worker(ns: list[int], repeats: int) -> None:
+    """In a process of one threading variant: serial and parallel rates, printed as JSON."""
+    import numba
+
+    out = {}
+    for tyres, budget in (("linear", 300_000), ("mf", 100_000)):
+        out[tyres] = {str(n): rates(n, tyres, repeats, budget) for n in ns}
+    out["layer"] = numba.threading_layer()
+    print(json.dumps(out))
+
+
+def run_variant(variant: str, ns, repeats: int, env_extra: dict[str, str] | None = None) -> dict:
+    env = {**os.environ, **VARIANTS.get(variant, {}), **(env_extra or {})}
+    env.pop("AEROHANDLING_THREADS_DEFAULTS", None)  # what this process's configure() set
+    env = {k: v for k, v in env.items() if v != ""}
+    if variant == "policy":  # what aerohandling.core.threads.configure() picks by itself
+        for k in ("NUMBA_THREADING_LAYER", "OMP_WAIT_POLICY", "AEROHANDLING_THREADS"):
+            env.pop(k, None)
+    cmd = [sys.executable, __file__, "--worker", ",".join(map(str, ns)), "--repeats", str(repeats)]
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
+    if res.returncode != 0:
+        raise RuntimeError(f"variant {variant} failed:\n{res.stderr[-2000:]}")
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def compile_times() -> dict[str, float]:
+    """compile_kernels() for the default campaign in fresh processes: cold (empty cache dir)
+    then warm (the cache the cold run wrote)."""
+    code = "from aerohandling.evaluation.warmup import compile_kernels; print(compile_kernels())"
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for kind in ("cold_s", "warm_s"):
+            t0 = time.perf_counter()
+            res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                                 text=True, check=False)  # fmt: skip
+            if res.returncode != 0:
+                raise RuntimeError(f"compile_kernels failed:\n{res.stderr[-2000:]}")
+            out[kind] = float(res.stdout.strip().splitlines()[-1])
+            out[kind.replace("_s", "_process_s")] = time.perf_counter() - t0
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--worker", help=argparse.SUPPRESS)
+    ap.add_argument("--skip-sweep", action="store_true", help="no threading-layer sweep")
+    ap.add_argument("--skip-compile", action="store_true", help="no compile-time section")
+    ap.add_argument("--no-record", action="store_true", help="print only, write no JSON")
     args = ap.parse_args()
+    if args.worker:
+        _worker([int(n) for n in args.worker.split(",")], args.repeats)
+        return
+    from _results import record
+
     r = args.repeats
-    mf = PlantOptions()  # magic formula tyres, RK4, 2 sub-steps
-    lin = PlantOptions(tyre_model="linear")  # exact ZOH of the linearised model
-    rows = []
-    s_mf = single_step_us(mf, 5000, r)
-    s_lin = single_step_us(lin, 5000, r)
-    rows.append(("one car, nonlinear (MF, RK4 x2), us/step", s_mf, "<= 25"))
-    rows.append(("one car, linear (exact ZOH), us/step", s_lin, ""))
-    b_mf = batched_rate(1024, mf, 100, r)
-    b_lin = batched_rate(1024, lin, 300, r)
-    rows.append(("N=1024 nonlinear (MF, RK4 x2), M vehicle-steps/s", b_mf / 1e6, ""))
-    rows.append(("N=1024 linear (exact ZOH), M vehicle-steps/s", b_lin / 1e6, ">= 2"))
-    b_wake = batched_with_wake(1024, lin, 300, r)
-    rows.append(
-        ("N=1024 linear + streaming wake generator, M vehicle-steps/s", b_wake / 1e6, ">= 2")
-    )
-    ref = numpy_linear_limit(1024, 300, r)
-    rows.append(("numpy batched linear 20-state limit, M steps/s", ref / 1e6, "reference"))
+    load0 = os.getloadavg()
+    print(f"load average at start: {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}")
+
+    if not args.skip_sweep:
+        sweep: dict = {}
+        for label, loops in (("idle", 0), ("load4", 2)):
+            with busy_loops(loops):
+                la = os.getloadavg()[0]
+                for v in (*VARIANTS, "policy"):
+                    sweep.setdefault(v, {})[label] = run_variant(v, SWEEP_N, max(3, r // 2))
+                    sweep[v][label]["load_average"] = la
+        print("\nparallel / serial ratio (>= 1: the parallel kernel wins)")
+        print(f"{'variant':<12} {'load':<6} {'tyres':<7} " + " ".join(f"{n:>6}" for n in SWEEP_N))
+        for v, by in sweep.items():
+            for label, res in by.items():
+                for tyres in ("linear", "mf"):
+                    cells = " ".join(f"{res[tyres][str(n)]['ratio']:6.2f}" for n in SWEEP_N)
+                    print(f"{v:<12} {label:<6} {tyres:<7} {cells}")
+        if not args.no_record:
+            record("threading", {"n": list(SWEEP_N), "variants": sweep}, load0)
+
+    # the plant section: the default policy (no layer forced), N = 1024, idle and at load 4
+    from aerohandling.core import threads
+
+    plant: dict = {
+        "single_mf_us": single_step_us("mf", 5000, r),
+        "single_linear_us": single_step_us("linear", 5000, r),
+        "policy": threads.describe(),
+    }
     cr = commonroad_10s_ms(r)
-    ours_10s = s_mf * 1000 / 1e3
-    rows.append(("aerohandling 10 s (1000 steps, one car, nonlinear), ms", ours_10s, ""))
+    plant["commonroad_10s_ms"] = cr
+    plant["ours_10s_ms"] = plant["single_mf_us"] * 1000 / 1e3
+    for label, loops in (("idle", 0), ("load4", 2)):
+        with busy_loops(loops):
+            la = os.getloadavg()[0]
+            res = run_variant("policy", [1024], r)
+        for tyres in ("linear", "mf"):
+            plant[f"{tyres}_{label}"] = {**res[tyres]["1024"], "load_average": la}
+    print("\nN = 1024, M vehicle-steps/s (parallel under the default policy vs serial)")
+    for key in ("linear_idle", "mf_idle", "linear_load4", "mf_load4"):
+        f = plant[key]
+        print(f"  {key:<13} parallel {f['parallel'] / 1e6:6.2f}  serial {f['serial'] / 1e6:6.2f}"
+              f"  ratio {f['ratio']:.2f}  (load {f['load_average']:.1f})")  # fmt: skip
+    print(f"one car: MF {plant['single_mf_us']:.2f} us/step, linear "
+          f"{plant['single_linear_us']:.2f} us/step")  # fmt: skip
     if cr is not None:
-        rows.append(("commonroad ST + odeint, 10 s, ms", cr, "peer"))
-    print(f"{'figure':<56} {'value':>10}  target")
-    for name, val, tgt in rows:
-        print(f"{name:<56} {val:10.3f}  {tgt}")
-    print(f"ratio linear ZOH batched / numpy limit: {b_lin / ref:.2f}")
-    if cr is not None:
-        print(
-            f"ratio commonroad 10 s / aerohandling 10 s: {cr / ours_10s:.2f}x "
-            "(ours carries roll, ride, steering and MF tyres; commonroad ST has 7 states)"
-        )
+        print(f"10 s of one car: ours {plant['ours_10s_ms']:.2f} ms, commonroad ST + odeint "
+              f"{cr:.2f} ms ({cr / plant['ours_10s_ms']:.1f}x)")  # fmt: skip
+    if not args.no_record:
+        record("plant", plant, load0)
+
+    if not args.skip_compile:
+        load1 = os.getloadavg()
+        comp = compile_times()
+        print(f"\ncompile_kernels (default campaign): cold {comp['cold_s']:.1f} s, "
+              f"warm {comp['warm_s']:.2f} s")  # fmt: skip
+        if not args.no_record:
+            record("compile", comp, load1)
 
 
 if __name__ == "__main__":

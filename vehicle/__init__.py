@@ -1,5 +1,9 @@
 """The vehicle plant: yaw-roll single track, steering system, half-car ride, road inputs."""
 
+# threading layer, wait policy and cache dir, before any kernel is decorated
+import aerohandling.core.numba_setup  # noqa: F401
+
+# isort: split
 from .linear import Mode, StateSpace
 from .params import RideParamSet, VehicleParams, load_ride, load_vehicle
 from .plant import (

@@ -53,6 +53,8 @@ from typing import Literal
 import numba
 import numpy as np
 
+from aerohandling.core.threads import use_parallel
+
 from .linear import StateSpace
 from .params import VehicleParams
 from .ride import RideAeroCoupling
@@ -512,7 +514,8 @@ class PlantOptions:
     integrator: Literal["auto", "rk4", "zoh"] = "auto"
     substeps: int = 2  # RK4 sub-steps per control step
     dt: float = 0.01  # control step, s
-    parallel: bool | None = None  # None: parallel kernel for N >= 64
+    # None: the parallel kernel where aerohandling.core.threads.use_parallel(N) says so
+    parallel: bool | None = None
 
 
 class VehiclePlant:
@@ -557,7 +560,7 @@ class VehiclePlant:
             # outputs are affine: y = C x + D u + y0 (static axle loads)
             _, y0 = evaluate(np.zeros((1, N_X)), np.zeros((1, N_U)), row)
             self._zoh = (ad, bd, self.linear_model.C.copy(), self.linear_model.D.copy(), y0[0])
-        parallel = o.parallel if o.parallel is not None else n >= 64
+        parallel = o.parallel if o.parallel is not None else use_parallel(n)
         self._parallel = bool(parallel) and numba.config.NUMBA_NUM_THREADS > 1
         self.reset()
 

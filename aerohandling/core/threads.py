@@ -1,0 +1,188 @@
+"""Numba threading and cache setup: which threading layer the parallel kernels use, when an
+N-car kernel takes its parallel variant, and where compiled kernels are cached.
+
+Why: numba's default OpenMP layer spin-waits after every parallel region, so on a loaded
+machine each step's threads fight the other processes for the cores and the parallel kernel
+falls to a fraction of the serial one (``benchmarks/bench_plant.py``, section ``threading``).
+OpenMP with ``OMP_WAIT_POLICY=PASSIVE`` sleeps instead, and below a measured number of cars
+the serial kernel is taken (a parallel launch costs more than it saves there).
+
+:func:`configure` runs once at import of ``aerohandling.vehicle`` / ``aerohandling.aero_models``
+(before any kernel is compiled or run); :func:`use_parallel` is what every batched kernel asks.
+A user's own ``NUMBA_THREADING_LAYER`` (or ``_PRIORITY``), ``OMP_WAIT_POLICY``, ``NUMBA_NUM_THREADS`` and
+``NUMBA_CACHE_DIR`` are kept as they are. ``AEROHANDLING_PARALLEL_MIN_N`` (an integer >= 1)
+moves the number of cars from which the parallel kernel is taken; ``AEROHANDLING_PARALLEL``
+(``0``/``1``) turns it off or on for every N >= 2; ``AEROHANDLING_THREADS=numba`` leaves numba's
+own defaults untouched (the benchmark's reference).
+
+Imports no numerical module unless numba is already imported (the CLI's help stays light).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+# Measured (bench_plant.py, section threading; 2 cores, N = 64..1024, linear and MF tyres):
+# OpenMP with its default spin-wait is 1.3-2.0x serial idle but 0.1-0.6x beside two busy
+# loops; with OMP_WAIT_POLICY=PASSIVE 1.1-1.8x idle and 0.97-1.5x loaded from N = 256 on
+# (0.55-0.9x below); workqueue 0.5-1.0x idle (and not safe for concurrent callers).
+# Hence: OpenMP first (workqueue where it is missing), passive wait, serial below 256 cars.
+LAYER_PRIORITY = "omp tbb workqueue"
+DEFAULT_MIN_N = 256
+
+ENV_MIN_N = "AEROHANDLING_PARALLEL_MIN_N"
+ENV_PARALLEL = "AEROHANDLING_PARALLEL"
+ENV_THREADS = "AEROHANDLING_THREADS"
+
+_configured: dict[str, Any] | None = None
+
+
+# the variables configure() set itself: a child process (pool worker) inherits them, and
+# must not take them for a user's choice
+_OURS = "AEROHANDLING_THREADS_DEFAULTS"
+
+
+def _user_set(name: str) -> bool:
+    ours = os.environ.get(_OURS, "").split()
+    return bool(os.environ.get(name, "").strip()) and name not in ours
+
+
+def _set_ours(name: str, value: str) -> None:
+    os.environ[name] = value
+    ours = os.environ.get(_OURS, "").split()
+    os.environ[_OURS] = " ".join(dict.fromkeys([*ours, name]))
+
+
+def cache_dir() -> Path:
+    """The per-user numba cache dir: ``$XDG_CACHE_HOME/aerohandling/numba`` (default
+    ``~/.cache/aerohandling/numba``)."""
+    base = os.environ.get("XDG_CACHE_HOME", "").strip() or str(Path.home() / ".cache")
+    return Path(base) / "aerohandling" / "numba"
+
+
+def _package_writable() -> bool:
+    """Whether numba can cache beside the sources (``__pycache__`` of the kernel modules)."""
+    here = Path(__file__).resolve().parent
+    # the kernel modules' folders: installed beside aerohandling/ in a wheel, at the
+    # checkout's top level in an editable install (package-dir mapping)
+    for root in (here.parent, here.parent.parent):
+        d = root / "vehicle"
+        if d.is_dir():
+            pc = d / "__pycache__"
+            return os.access(pc if pc.is_dir() else d, os.W_OK)
+    return os.access(here, os.W_OK)
+
+
+def configure() -> dict[str, Any]:
+    """Set the threading layer, OpenMP wait policy and cache dir (once per process; later
+    calls return what the first one set). Returns what was chosen and who chose it."""
+    global _configured
+    if _configured is not None:
+        return _configured
+    chosen: dict[str, Any] = {}
+    if os.environ.get(ENV_THREADS, "").strip() == "numba":  # numba's own defaults, untouched
+        _configured = {k: ("numba default", "user") for k in ("threading_layer",
+                       "omp_wait_policy", "cache_dir")}  # fmt: skip
+        return _configured
+    if _user_set("NUMBA_THREADING_LAYER") or _user_set("NUMBA_THREADING_LAYER_PRIORITY"):
+        layer = os.environ.get("NUMBA_THREADING_LAYER", "").strip() or "default"
+        prio = os.environ.get("NUMBA_THREADING_LAYER_PRIORITY", "").strip()
+        chosen["threading_layer"] = (layer + (f" ({prio})" if prio else ""), "user")
+    else:
+        _set_ours("NUMBA_THREADING_LAYER_PRIORITY", LAYER_PRIORITY)
+        chosen["threading_layer"] = (f"default ({LAYER_PRIORITY})", "aerohandling")
+    if _user_set("OMP_WAIT_POLICY"):
+        chosen["omp_wait_policy"] = (os.environ["OMP_WAIT_POLICY"].strip(), "user")
+    else:
+        # only read by an OpenMP layer (a user's NUMBA_THREADING_LAYER=omp): never spin
+        _set_ours("OMP_WAIT_POLICY", "PASSIVE")
+        chosen["omp_wait_policy"] = ("PASSIVE", "aerohandling")
+    if _user_set("NUMBA_CACHE_DIR"):
+        chosen["cache_dir"] = (os.environ["NUMBA_CACHE_DIR"].strip(), "user")
+    elif not _package_writable():
+        d = cache_dir()
+        _set_ours("NUMBA_CACHE_DIR", str(d))
+        chosen["cache_dir"] = (str(d), "aerohandling")
+    else:
+        chosen["cache_dir"] = ("__pycache__ beside the sources", "numba")
+    if "numba" in sys.modules:  # imported before us: numba read its config already
+        import numba
+
+        if chosen["threading_layer"][1] == "aerohandling":  # read at the first parallel launch
+            numba.config.THREADING_LAYER_PRIORITY = LAYER_PRIORITY.split()
+        if chosen["cache_dir"][1] == "aerohandling":
+            numba.config.CACHE_DIR = chosen["cache_dir"][0]  # read when a kernel is decorated
+    _configured = chosen
+    return chosen
+
+
+def _env_int(name: str) -> int | None:
+    raw = os.environ.get(name, "").strip()
+    if not raw:
+        return None
+    try:
+        value = int(raw)
+    except ValueError:
+        value = 0
+    if value < 1:
+        from .config import ConfigError
+
+        raise ConfigError(f"environment variable {name} must be an integer >= 1, got {raw!r}")
+    return value
+
+
+def min_parallel_n() -> int:
+    """The number of cars from which a batched kernel takes its parallel variant."""
+    raw = os.environ.get(ENV_PARALLEL, "").strip()
+    if raw:
+        if raw not in ("0", "1"):
+            from .config import ConfigError
+
+            raise ConfigError(
+                f"environment variable {ENV_PARALLEL} must be 0 (never parallel) or 1 "
+                f"(parallel from 2 cars), got {raw!r}"
+            )
+        return 2 if raw == "1" else sys.maxsize
+    n = _env_int(ENV_MIN_N)
+    return DEFAULT_MIN_N if n is None else n
+
+
+def num_threads() -> int:
+    """Threads a parallel kernel would use (NUMBA_NUM_THREADS, default: the usable cores)."""
+    if "numba" in sys.modules:
+        import numba
+
+        return int(numba.config.NUMBA_NUM_THREADS)
+    raw = os.environ.get("NUMBA_NUM_THREADS", "").strip()
+    if raw.isdigit():
+        return int(raw)
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+
+
+def use_parallel(n: int) -> bool:
+    """Whether an ``n``-car kernel should take its parallel variant on this machine now:
+    more than one thread available and ``n`` at least :func:`min_parallel_n`."""
+    if n < 1:
+        raise ValueError(f"number of cars n must be >= 1, got {n}")
+    return num_threads() > 1 and n >= min_parallel_n()
+
+
+def describe() -> dict[str, Any]:
+    """The active policy, for benchmark records and bug reports."""
+    c = configure()
+    layer = c["threading_layer"][0]
+    if "numba" in sys.modules:
+        from numba.np.ufunc import parallel
+
+        if parallel._is_initialized:  # the layer numba actually loaded
+            layer = parallel._threading_layer
+    return {
+        "threading_layer": layer,
+        "omp_wait_policy": c["omp_wait_policy"][0],
+        "cache_dir": c["cache_dir"][0],
+        "min_parallel_n": min_parallel_n(),
+        "num_threads": num_threads(),
+    }

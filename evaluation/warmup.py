@@ -1,0 +1,145 @@
+"""Compile (or load from the cache) every numba kernel a campaign uses, once, in this process.
+
+Why: the kernels are compiled with ``cache=True``; a campaign's pool or Ray workers start
+from the same files, so when the parent has compiled them first every worker only loads the
+cache (tens of ms) instead of each compiling the same kernels at once (20-45 s each on a
+fresh checkout, two workers fighting for two cores). ``run_campaign`` calls
+:func:`compile_kernels` in the parent before it starts workers.
+
+What it runs: for each scenario type of the campaign and each of its drivers, a few steps of
+a single env (the campaign's env options, the first configuration) with the driver built as
+the campaign builds it (``act_batch`` too where the driver has it); a batched core of 2 cars
+and, where :func:`aerohandling.core.threads.use_parallel` would take the parallel kernels,
+one of that many cars; the bare plant with linear and magic-formula tyres, serial and
+parallel. Results are thrown away; nothing is written but numba's cache.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from aerohandling.core import threads
+from aerohandling.drivers.registry import build_driver
+from aerohandling.drivers.rollout import rollout
+from aerohandling.envs.info import public
+from aerohandling.envs.lane_keep import LaneKeepCore, LaneKeepEnv
+from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle
+
+from .campaign import CampaignSpec, load_campaign
+from .store import RunKey
+
+STEPS = 5  # control steps per warm-up run: enough to reach every kernel of a step
+
+last: dict[str, Any] = {}  # the last call's figures: seconds, compiled (any cache miss), kernels
+
+
+def _dispatchers() -> list[Any]:
+    """Every numba dispatcher defined in an aerohandling module loaded so far."""
+    import sys
+
+    from numba.core.registry import CPUDispatcher
+
+    out = []
+    for name, mod in list(sys.modules.items()):
+        if not name.startswith("aerohandling") or mod is None:
+            continue
+        for obj in list(vars(mod).values()):
+            if isinstance(obj, CPUDispatcher) and obj not in out:
+                out.append(obj)
+    return out
+
+
+def _misses() -> int:
+    return sum(sum(d.stats.cache_misses.values()) for d in _dispatchers())
+
+
+def _plants() -> None:
+    params = load_vehicle()
+    kinds = [False, True] if threads.num_threads() > 1 else [False]
+    for tyres in ("linear", "magic_formula"):
+        for parallel in kinds:  # two cars suffice to compile the parallel kernels
+            opts = PlantOptions(tyre_model=tyres, parallel=parallel)
+            plant = VehiclePlant(params, 2 if parallel else 1, opts)
+            u = plant.zero_input()
+            for _ in range(2):
+                plant.step(u)
+
+
+def _batched(options: dict[str, Any], seed: int) -> None:
+    """The N-car core the batched campaigns step: 2 cars, and the parallel size if any."""
+    cfg = LaneKeepEnv(**options).config
+    sizes = [2]
+    if threads.num_threads() > 1 and threads.min_parallel_n() < 100_000:
+        sizes.append(max(2, threads.min_parallel_n()))
+    for n in sizes:
+        core = LaneKeepCore(cfg, n)
+        core.reset_cars(np.arange(n), np.arange(seed, seed + n))
+        a = np.zeros((n, 1), dtype=np.float32)
+        for _ in range(STEPS):
+            core.step(a)
+
+
+def _driver_batch(driver: Any, options: dict[str, Any], seed: int) -> None:
+    """A driver's batch methods (the BatchDriver protocol), on two single envs."""
+    if not (callable(getattr(driver, "reset_batch", None)) and callable(getattr(driver,
+            "act_batch", None))):  # fmt: skip
+        return
+    envs = [LaneKeepEnv(**options) for _ in range(2)]
+    pairs = [env.reset(seed=seed + i) for i, env in enumerate(envs)]
+    obs = np.stack([o for o, _ in pairs]).astype(np.float32)
+    infos = [i if driver.privileged else public(i) for _, i in pairs]
+    driver.reset_batch(infos, [seed, seed + 1])
+    for _ in range(STEPS):
+        a = np.asarray(driver.act_batch(obs, infos), dtype=np.float32).reshape(2, 1)
+        steps = [env.step(a[i]) for i, env in enumerate(envs)]
+        obs = np.stack([s[0] for s in steps]).astype(np.float32)
+        infos = [s[4] if driver.privileged else public(s[4]) for s in steps]
+
+
+def compile_kernels(spec: CampaignSpec | str | Path | None = None) -> float:
+    """Compile or load every numba kernel the campaign ``spec`` (a spec, a campaign file or a
+    shipped name; default: the default campaign) uses, in the calling process.
+
+    Returns the seconds it took: a compile on a fresh cache (20-60 s), a load from the cache
+    otherwise (well under a few seconds). :data:`last` says which (``compiled``: whether any
+    kernel was compiled rather than loaded).
+    """
+    t0 = time.perf_counter()
+    if not isinstance(spec, CampaignSpec):
+        spec = load_campaign(spec)
+    seed = spec.seed_list[0]
+    cfg = spec.configurations[0]
+    done_drivers: set[tuple[str, str]] = set()
+    done_cores: set[str] = set()
+    misses0 = _misses()
+    with threadpool_limits(limits=1, user_api="blas"):  # as the runner's workers run
+        _plants()
+        for label, sc in spec.scenarios.items():
+            for drv in sc.drivers or list(spec.drivers):
+                d = spec.drivers[drv]
+                sig = repr((d.type, d.profile, d.path, sorted((d.options or {}).items())))
+                if (sc.scenario, sig) in done_drivers:
+                    continue
+                done_drivers.add((sc.scenario, sig))
+                key = RunKey(spec.name, cfg, drv, label, int(seed), "warmup")
+                options = spec.env_options(key)
+                driver = build_driver(d.type, d.profile, d.path, d.options, name=drv)
+                env = LaneKeepEnv(**options)
+                rollout(driver, int(seed), STEPS * env.config.dt, env=env)
+                _driver_batch(
+                    build_driver(d.type, d.profile, d.path, d.options, name=drv), options, seed
+                )
+                if sc.scenario not in done_cores:
+                    done_cores.add(sc.scenario)
+                    _batched(options, int(seed))
+    seconds = time.perf_counter() - t0
+    misses = _misses() - misses0
+    last.clear()
+    last.update(seconds=seconds, compiled=misses > 0, compiles=misses,
+                kernels=len(_dispatchers()))  # fmt: skip
+    return seconds
