@@ -1,0 +1,389 @@
+"""Rewrite the performance tables of README.md and docs/*.md from the recorded results.
+
+Every performance figure in the docs comes from ``benchmarks/results/performance.json``
+(written by the benchmarks through ``benchmarks/_results.py``; the verdict table from
+``benchmarks/results/verdicts.json``), between markers::
+
+    <!-- perf:plant -->            a whole table (the markers on lines of their own)
+    <!-- /perf:plant -->
+    ... <!-- perf:campaign.warm_s -->62 s<!-- /perf:campaign.warm_s --> ...   one figure inline
+
+so no figure is typed by hand and none appears twice with two values. A section not measured
+yet renders as a line saying so and which benchmark records it.
+
+    python benchmarks/render_tables.py            # rewrite what is out of date
+    python benchmarks/render_tables.py --check    # exit 1 when a file is out of date (CI)
+
+Section layouts (the keys each benchmark records; a missing key renders as "-"):
+
+- ``env`` (bench_env.py): rows ``bare``, ``campaign_setup``, ``n1024_linear``, ``n1024_mf``,
+  each ``{us_per_step, peer_us_per_step, ratio, ratio_per_sim_s, m_vehicle_steps_per_s}``
+  (us per env step, or per batched step for the N rows; the peer is highway-env
+  lane-keeping-v0 through ``gym.make`` with the same action source; ratio = peer / ours).
+- ``mpc`` (bench_mpc.py) and ``learned_driver`` (bench_learned_driver.py): each row a key
+  whose value holds ``{label, median_us, p99_us, reference, reference_median_us, ratio,
+  parity}`` (ratio = reference / ours; parity: the largest deviation from the reference).
+- ``campaign`` (the campaign benchmark): ``{warm_s, cold_s, runs, workers, backend}``.
+- ``plant``, ``threading``, ``compile`` (bench_plant.py): see that script.
+Every section carries ``context`` (date, load average at start and end, commit).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+RESULTS = HERE / "results" / "performance.json"
+VERDICTS = HERE / "results" / "verdicts.json"
+
+MARKER = re.compile(r"<!-- perf:([A-Za-z0-9_.]+) -->(.*?)<!-- /perf:\1 -->", re.DOTALL)
+OPENING = re.compile(r"<!-- (/?)perf:([A-Za-z0-9_.]+) -->")
+
+SOURCES = {  # section: the benchmark that records it
+    "env": "bench_env.py",
+    "mpc": "bench_mpc.py",
+    "learned_driver": "bench_learned_driver.py",
+    "campaign": "bench_campaign.py",
+    "plant": "bench_plant.py",
+    "threading": "bench_plant.py",
+    "compile": "bench_plant.py",
+    "verdicts": "bench_verdicts.py",
+}
+
+
+class RenderError(ValueError):
+    """A marker or a results file the renderer cannot use; the message names file and marker."""
+
+
+def num(v: Any, digits: int = 3) -> str:
+    """A figure to ``digits`` significant digits ("-" when absent or not finite)."""
+    if v is None or isinstance(v, bool) or not isinstance(v, (int, float)):
+        return "-" if v is None else str(v)
+    if not math.isfinite(v):
+        return "-"
+    if v == 0:
+        return "0"
+    mag = math.floor(math.log10(abs(v)))
+    decimals = max(0, digits - 1 - mag)
+    return f"{v:.{decimals}f}"
+
+
+def ratio(v: Any) -> str:
+    s = num(v, 2 if isinstance(v, (int, float)) and abs(v) < 10 else 3)
+    return s if s == "-" else f"{s}x"
+
+
+def _get(d: Any, *keys: str) -> Any:
+    for k in keys:
+        if not isinstance(d, dict) or k not in d:
+            return None
+        d = d[k]
+    return d
+
+
+def _load(ctx: dict | None) -> str:
+    """Load average of a measurement: 1-min average at start - at end."""
+    if not ctx:
+        return "-"
+    a, b = ctx.get("load_average_start"), ctx.get("load_average_end")
+    parts = [num(x[0], 2) for x in (a, b) if x]
+    return "-".join(parts) if parts else "-"
+
+
+def _table(head: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _caption(name: str, sec: dict) -> str:
+    ctx = sec.get("context") or {}
+    bits = [f"`benchmarks/{SOURCES.get(name, '?')}`"]
+    if ctx.get("date"):
+        bits.append(str(ctx["date"]))
+    if ctx.get("cpus"):
+        bits.append(f"{ctx['cpus']} cores")
+    bits.append(f"load average {_load(ctx)}")
+    if ctx.get("commit"):
+        bits.append(f"commit {ctx['commit']}")
+    return "Measured by " + ", ".join(bits) + "; peers and references in the same run."
+
+
+def _rows_of(sec: dict, order: tuple[str, ...] = ()) -> list[tuple[str, dict]]:
+    """(key, row) for every dict-valued entry of a section, ``order`` first."""
+    keys = [k for k in order if isinstance(sec.get(k), dict)]
+    keys += [k for k, v in sec.items() if isinstance(v, dict) and k != "context" and k not in keys]
+    return [(k, sec[k]) for k in keys]
+
+
+ENV_LABELS = {
+    "bare": "single env, bare (no privileged info, no road)",
+    "campaign_setup": "single env, campaign setup (privileged info, ISO road A)",
+    "n1024_linear": "vector env N = 1024, linear tyres",
+    "n1024_mf": "vector env N = 1024, MF tyres",
+}
+
+
+def table_env(sec: dict) -> str:
+    rows = []
+    for k, r in _rows_of(sec, tuple(ENV_LABELS)):
+        rows.append([
+            r.get("label") or ENV_LABELS.get(k, k), num(r.get("us_per_step")),
+            num(r.get("peer_us_per_step")), ratio(r.get("ratio")),
+            ratio(r.get("ratio_per_sim_s")), num(r.get("m_vehicle_steps_per_s")),
+        ])  # fmt: skip
+    head = ["setup", "aerohandling us/step", "highway-env us/step", "ratio",
+            "ratio per simulated second", "M vehicle-steps/s"]  # fmt: skip
+    return _table(head, rows)
+
+
+def table_timing(sec: dict) -> str:
+    rows = []
+    for k, r in _rows_of(sec):
+        rows.append([
+            r.get("label") or k.replace("_", " "), num(r.get("median_us")), num(r.get("p99_us")),
+            str(r.get("reference") or "-"), num(r.get("reference_median_us")),
+            ratio(r.get("ratio")), num(r.get("parity")),
+        ])  # fmt: skip
+    head = ["figure", "median us", "p99 us", "reference (same run)", "reference median us",
+            "ratio", "parity (max deviation)"]  # fmt: skip
+    return _table(head, rows)
+
+
+def table_campaign(sec: dict) -> str:
+    what = "default campaign"
+    if sec.get("runs"):
+        what += f", {sec['runs']} runs"
+    if sec.get("backend"):
+        what += f", {sec['backend']}" + (f" x {sec['workers']}" if sec.get("workers") else "")
+    return _table(
+        ["campaign", "warm cache s", "cold cache s"],
+        [[what, num(sec.get("warm_s")), num(sec.get("cold_s"))]],
+    )
+
+
+def table_plant(sec: dict) -> str:
+    rows = [
+        ["one car, MF tyres (RK4 x2), us/step", num(sec.get("single_mf_us")), "-", "-", "-"],
+        ["one car, linear tyres (exact ZOH), us/step", num(sec.get("single_linear_us")), "-",
+         "-", "-"],
+        ["10 s of one car, MF tyres, ms (reference: commonroad ST + odeint, 7 states)",
+         num(sec.get("ours_10s_ms")), num(sec.get("commonroad_10s_ms")),
+         ratio(_ratio(sec.get("commonroad_10s_ms"), sec.get("ours_10s_ms"))), "-"],
+    ]  # fmt: skip
+    for key, what in (("linear", "linear tyres (exact ZOH)"), ("mf", "MF tyres (RK4 x2)")):
+        for load, how in (("idle", "idle"), ("load4", "beside two busy loops")):
+            r = sec.get(f"{key}_{load}") or {}
+            rows.append([
+                f"N = 1024, {what}, {how}: parallel (reference: serial), M vehicle-steps/s",
+                num(_scale(r.get("parallel"))), num(_scale(r.get("serial"))),
+                ratio(r.get("ratio")), num(r.get("load_average"), 2),
+            ])  # fmt: skip
+    pol = sec.get("policy") or {}
+    out = _table(["figure", "aerohandling", "reference", "ratio", "load average"], rows)
+    if pol:
+        out += (f"\n\nThreading policy: layer {pol.get('threading_layer')}, OpenMP wait "
+                f"{pol.get('omp_wait_policy')}, parallel kernel from N = "
+                f"{pol.get('min_parallel_n')} cars, {pol.get('num_threads')} threads.")  # fmt: skip
+    return out
+
+
+def table_threading(sec: dict) -> str:
+    ns = sec.get("n") or []
+    rows = []
+    for variant, by in (sec.get("variants") or {}).items():
+        for load, res in by.items():
+            for tyres in ("linear", "mf"):
+                cells = [ratio(_get(res, tyres, str(n), "ratio")) for n in ns]
+                rows.append([variant, load, num(res.get("load_average"), 2), tyres, *cells])
+    head = ["threading layer", "load", "load average", "tyres", *[f"N = {n}" for n in ns]]
+    return ("Parallel / serial vehicle-steps/s (>= 1x: the parallel kernel wins):\n\n"
+            + _table(head, rows))  # fmt: skip
+
+
+def table_compile(sec: dict) -> str:
+    return _table(
+        ["`compile_kernels()`, default campaign", "cold cache (compiles) s",
+         "warm cache (loads) s", "whole process cold / warm s"],
+        [["every kernel a campaign uses, in one process", num(sec.get("cold_s")),
+          num(sec.get("warm_s")),
+          f"{num(sec.get('cold_process_s'))} / {num(sec.get('warm_process_s'))}"]],
+    )  # fmt: skip
+
+
+def _ratio(a: Any, b: Any) -> float | None:
+    try:
+        return float(a) / float(b)
+    except (TypeError, ValueError, ZeroDivisionError):
+        return None
+
+
+def _scale(v: Any) -> float | None:
+    return None if v is None else float(v) / 1e6
+
+
+TABLES: dict[str, Callable[[dict], str]] = {
+    "env": table_env,
+    "mpc": table_timing,
+    "learned_driver": table_timing,
+    "campaign": table_campaign,
+    "plant": table_plant,
+    "threading": table_threading,
+    "compile": table_compile,
+}
+
+
+def _verdicts_table(doc: dict) -> str:
+    sys.path.insert(0, str(HERE))
+    from bench_verdicts import markdown_table
+
+    return markdown_table(doc)
+
+
+def _inline(name: str, data: dict) -> str:
+    section, *keys = name.split(".")
+    sec = data.get(section)
+    if sec is None:
+        return "not measured yet"
+    v = _get(sec, *keys)
+    if v is None:
+        return "not measured yet"
+    last = keys[-1]
+    if last == "load" or last.startswith("load_average"):
+        return _load(sec.get("context")) if last == "load" else num(v, 2)
+    if "ratio" in last:
+        return ratio(v)
+    for suffix, unit in (("_us", " us"), ("_ms", " ms"), ("_s", " s")):
+        if last.endswith(suffix):
+            return num(v) + unit
+    if last.startswith("m_") and last.endswith("_per_s"):
+        return num(v) + " M"
+    return num(v)
+
+
+def render_marker(name: str, data: dict, verdicts: dict | None, block: bool) -> str:
+    """The text between the markers of ``name``."""
+    if not block:
+        return _inline(name, data)
+    if name == "verdicts":
+        if not verdicts:
+            return _missing(name)
+        return _verdicts_table(verdicts)
+    if name not in TABLES:
+        raise RenderError(f"unknown table {name!r}: allowed {sorted([*TABLES, 'verdicts'])}")
+    sec = data.get(name)
+    if not isinstance(sec, dict):
+        return _missing(name)
+    return TABLES[name](sec) + "\n\n" + _caption(name, sec)
+
+
+def _missing(name: str) -> str:
+    return (f"*Not measured yet: `python benchmarks/{SOURCES.get(name, '?')}` records section "
+            f"`{name}`, then `python benchmarks/render_tables.py` fills this table.*")  # fmt: skip
+
+
+def _check_markers(path: Path, text: str) -> None:
+    """Every opening marker closed, no nesting: else RenderError naming file and line."""
+    open_name, open_line = None, 0
+    for m in OPENING.finditer(text):
+        line = text.count("\n", 0, m.start()) + 1
+        closing, name = m.group(1) == "/", m.group(2)
+        if not closing and open_name is not None:
+            raise RenderError(f"{path}: line {line}: marker perf:{name} inside perf:{open_name} "
+                              f"(line {open_line}), not closed before it")  # fmt: skip
+        if closing and open_name != name:
+            raise RenderError(f"{path}: line {line}: closing /perf:{name} without its opening "
+                              "marker")  # fmt: skip
+        open_name, open_line = (None, 0) if closing else (name, line)
+    if open_name is not None:
+        raise RenderError(f"{path}: line {open_line}: marker perf:{open_name} is never closed "
+                          f"(<!-- /perf:{open_name} -->)")  # fmt: skip
+
+
+def render_text(path: Path, text: str, data: dict, verdicts: dict | None) -> str:
+    _check_markers(path, text)
+
+    def sub(m: re.Match) -> str:
+        name, body = m.group(1), m.group(2)
+        block = body.startswith("\n")
+        if not block and "." not in name:
+            raise RenderError(f"{path}: inline marker perf:{name} names a whole section; "
+                              "put a table's markers on lines of their own, or name one "
+                              "figure (section.key)")  # fmt: skip
+        try:
+            new = render_marker(name, data, verdicts, block)
+        except RenderError as err:
+            raise RenderError(f"{path}: {err}") from None
+        if block:
+            new = "\n" + new + "\n"
+        return f"<!-- perf:{name} -->{new}<!-- /perf:{name} -->"
+
+    return MARKER.sub(sub, text)
+
+
+def _read_json(path: Path) -> dict:
+    if not path.exists():
+        return {}
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise RenderError(f"{path}: not a readable JSON results file ({err})") from None
+    if not isinstance(doc, dict):
+        raise RenderError(f"{path}: expected a JSON object of sections, got {type(doc).__name__}")
+    return doc
+
+
+def doc_files(root: Path) -> list[Path]:
+    return [p for p in [root / "README.md", *sorted((root / "docs").glob("*.md"))] if p.is_file()]
+
+
+def run(root: Path, results: Path, verdicts: Path, check: bool) -> list[Path]:
+    """Render every doc file; returns those out of date (check) or rewritten."""
+    from aerohandling.core.files import atomic_write_text
+
+    data, vdoc = _read_json(results), _read_json(verdicts) or None
+    new_texts = {}
+    for path in doc_files(root):
+        old = path.read_text(encoding="utf-8")
+        new = render_text(path.relative_to(root), old, data, vdoc)
+        if new != old:
+            new_texts[path] = new
+    if not check:  # all rendered before anything is written: one bad marker writes nothing
+        for path, new in new_texts.items():
+            atomic_write_text(path, new)
+    return list(new_texts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true", help="exit 1 when a file is out of date")
+    ap.add_argument("--root", type=Path, default=ROOT, help="the checkout (README.md, docs/)")
+    ap.add_argument("--results", type=Path, default=RESULTS)
+    ap.add_argument("--verdicts", type=Path, default=VERDICTS)
+    args = ap.parse_args(argv)
+    try:
+        changed = run(args.root, args.results, args.verdicts, args.check)
+    except (RenderError, OSError) as err:
+        print(f"render_tables: error: {err}", file=sys.stderr)
+        return 2
+    for p in changed:
+        rel = p.relative_to(args.root)
+        print(f"{rel}: out of date (run benchmarks/render_tables.py)" if args.check
+              else f"{rel}: rewritten")  # fmt: skip
+    if args.check and changed:
+        return 1
+    if not changed:
+        print("all performance tables up to date")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
