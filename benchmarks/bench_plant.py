@@ -13,8 +13,9 @@ Sections written to benchmarks/results/performance.json (``benchmarks/_results.p
   parallel / serial ratio idle and loaded. Each variant runs in its own process (a threading
   layer is chosen once per process).
 - ``compile``: ``aerohandling.evaluation.warmup.compile_kernels()`` for the default campaign
-  in a fresh process with an empty numba cache (cold: compiles and writes the cache) and again
-  (warm: loads it).
+  in a fresh process with an empty numba cache (cold: compiles and writes the cache), again
+  (warm: the cache is current, only checked) and with the warm-up marker removed (warm_full:
+  every kernel loaded from the cache).
 
 Run: python benchmarks/bench_plant.py [--repeats 7] [--skip-sweep] [--skip-compile]
 """
@@ -152,21 +153,61 @@ def run_variant(variant: str, ns, repeats: int, env_extra: dict[str, str] | None
 
 
 def compile_times() -> dict[str, float]:
-    """compile_kernels() for the default campaign in fresh processes: cold (empty cache dir)
-    then warm (the cache the cold run wrote)."""
+    """compile_kernels() for the default campaign in fresh processes, with an empty numba
+    cache and warm-up marker: cold (compiles, writes the cache), warm (the marker says every
+    kernel is cached: only checked, what a campaign's parent does then) and warm_full (the
+    marker removed: every kernel loaded from the cache by a full warm-up run)."""
     code = "from aerohandling.evaluation.warmup import compile_kernels; print(compile_kernels())"
     out = {}
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        for kind in ("cold_s", "warm_s"):
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba"), "XDG_CACHE_HOME": tmp}
+        env.pop("AEROHANDLING_THREADS_DEFAULTS", None)
+        for kind in ("cold", "warm", "warm_full"):
+            if kind == "warm_full":
+                (Path(tmp) / "aerohandling" / "numba" / "warmup.json").unlink(missing_ok=True)
             t0 = time.perf_counter()
             res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                                  text=True, check=False)  # fmt: skip
             if res.returncode != 0:
                 raise RuntimeError(f"compile_kernels failed:\n{res.stderr[-2000:]}")
-            out[kind] = float(res.stdout.strip().splitlines()[-1])
-            out[kind.replace("_s", "_process_s")] = time.perf_counter() - t0
+            out[f"{kind}_s"] = float(res.stdout.strip().splitlines()[-1])
+            out[f"{kind}_process_s"] = time.perf_counter() - t0
     return out
+
+
+def plant_section(r: int, load0, record: bool) -> None:
+    """The plant section: the default policy (no layer forced), N = 1024, idle and at load 4."""
+    from _results import record as write
+
+    from aerohandling.core import threads
+
+    plant: dict = {
+        "single_mf_us": single_step_us("mf", 5000, r),
+        "single_linear_us": single_step_us("linear", 5000, r),
+        "policy": threads.describe(),
+    }
+    cr = commonroad_10s_ms(r)
+    plant["commonroad_10s_ms"] = cr
+    plant["ours_10s_ms"] = plant["single_mf_us"] * 1000 / 1e3
+    for label, loops in (("idle", 0), ("load4", 2)):
+        with busy_loops(loops):
+            la = os.getloadavg()[0]
+            res = run_variant("policy", [1024], r)
+        for tyres in ("linear", "mf"):
+            plant[f"{tyres}_{label}"] = {**res[tyres]["1024"], "load_average": la}
+        plant["policy"]["threading_layer"] = res["layer"]  # what the worker's numba loaded
+    print("\nN = 1024, M vehicle-steps/s (parallel under the default policy vs serial)")
+    for key in ("linear_idle", "mf_idle", "linear_load4", "mf_load4"):
+        f = plant[key]
+        print(f"  {key:<13} parallel {f['parallel'] / 1e6:6.2f}  serial {f['serial'] / 1e6:6.2f}"
+              f"  ratio {f['ratio']:.2f}  (load {f['load_average']:.1f})")  # fmt: skip
+    print(f"one car: MF {plant['single_mf_us']:.2f} us/step, linear "
+          f"{plant['single_linear_us']:.2f} us/step")  # fmt: skip
+    if cr is not None:
+        print(f"10 s of one car: ours {plant['ours_10s_ms']:.2f} ms, commonroad ST + odeint "
+              f"{cr:.2f} ms ({cr / plant['ours_10s_ms']:.1f}x)")  # fmt: skip
+    if record:
+        write("plant", plant, load0)
 
 
 def main() -> None:
@@ -174,6 +215,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     ap.add_argument("--skip-sweep", action="store_true", help="no threading-layer sweep")
+    ap.add_argument("--skip-plant", action="store_true", help="no plant section")
     ap.add_argument("--skip-compile", action="store_true", help="no compile-time section")
     ap.add_argument("--no-record", action="store_true", help="print only, write no JSON")
     args = ap.parse_args()
@@ -204,41 +246,16 @@ def main() -> None:
         if not args.no_record:
             record("threading", {"n": list(SWEEP_N), "variants": sweep}, load0)
 
-    # the plant section: the default policy (no layer forced), N = 1024, idle and at load 4
-    from aerohandling.core import threads
-
-    plant: dict = {
-        "single_mf_us": single_step_us("mf", 5000, r),
-        "single_linear_us": single_step_us("linear", 5000, r),
-        "policy": threads.describe(),
-    }
-    cr = commonroad_10s_ms(r)
-    plant["commonroad_10s_ms"] = cr
-    plant["ours_10s_ms"] = plant["single_mf_us"] * 1000 / 1e3
-    for label, loops in (("idle", 0), ("load4", 2)):
-        with busy_loops(loops):
-            la = os.getloadavg()[0]
-            res = run_variant("policy", [1024], r)
-        for tyres in ("linear", "mf"):
-            plant[f"{tyres}_{label}"] = {**res[tyres]["1024"], "load_average": la}
-    print("\nN = 1024, M vehicle-steps/s (parallel under the default policy vs serial)")
-    for key in ("linear_idle", "mf_idle", "linear_load4", "mf_load4"):
-        f = plant[key]
-        print(f"  {key:<13} parallel {f['parallel'] / 1e6:6.2f}  serial {f['serial'] / 1e6:6.2f}"
-              f"  ratio {f['ratio']:.2f}  (load {f['load_average']:.1f})")  # fmt: skip
-    print(f"one car: MF {plant['single_mf_us']:.2f} us/step, linear "
-          f"{plant['single_linear_us']:.2f} us/step")  # fmt: skip
-    if cr is not None:
-        print(f"10 s of one car: ours {plant['ours_10s_ms']:.2f} ms, commonroad ST + odeint "
-              f"{cr:.2f} ms ({cr / plant['ours_10s_ms']:.1f}x)")  # fmt: skip
-    if not args.no_record:
-        record("plant", plant, load0)
+    if not args.skip_plant:
+        plant_section(r, load0, record=not args.no_record)
 
     if not args.skip_compile:
         load1 = os.getloadavg()
         comp = compile_times()
-        print(f"\ncompile_kernels (default campaign): cold {comp['cold_s']:.1f} s, "
-              f"warm {comp['warm_s']:.2f} s")  # fmt: skip
+        print(f"\ncompile_kernels (default campaign): cold {comp['cold_s']:.1f} s, warm "
+              f"{comp['warm_s']:.2f} s (checked), {comp['warm_full_s']:.1f} s (loaded); whole "
+              f"process {comp['cold_process_s']:.1f} / {comp['warm_process_s']:.1f} / "
+              f"{comp['warm_full_process_s']:.1f} s")  # fmt: skip
         if not args.no_record:
             record("compile", comp, load1)
 

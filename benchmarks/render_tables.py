@@ -77,8 +77,10 @@ def num(v: Any, digits: int = 3) -> str:
 
 
 def ratio(v: Any) -> str:
-    s = num(v, 2 if isinstance(v, (int, float)) and abs(v) < 10 else 3)
-    return s if s == "-" else f"{s}x"
+    """A ratio as 1.23x (two decimals below 10, then fewer)."""
+    if v is None or isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        return "-"
+    return f"{v:.2f}x" if abs(v) < 10 else f"{v:.1f}x" if abs(v) < 100 else f"{v:.0f}x"
 
 
 def _get(d: Any, *keys: str) -> Any:
@@ -114,7 +116,8 @@ def _caption(name: str, sec: dict) -> str:
     bits.append(f"load average {_load(ctx)}")
     if ctx.get("commit"):
         bits.append(f"commit {ctx['commit']}")
-    return "Measured by " + ", ".join(bits) + "; peers and references in the same run."
+    same_run = "" if name == "compile" else "; peers and references in the same run"
+    return "Measured by " + ", ".join(bits) + same_run + "."
 
 
 def _rows_of(sec: dict, order: tuple[str, ...] = ()) -> list[tuple[str, dict]]:
@@ -211,11 +214,13 @@ def table_threading(sec: dict) -> str:
 
 def table_compile(sec: dict) -> str:
     return _table(
-        ["`compile_kernels()`, default campaign", "cold cache (compiles) s",
-         "warm cache (loads) s", "whole process cold / warm s"],
-        [["every kernel a campaign uses, in one process", num(sec.get("cold_s")),
-          num(sec.get("warm_s")),
-          f"{num(sec.get('cold_process_s'))} / {num(sec.get('warm_process_s'))}"]],
+        ["`compile_kernels()`, default campaign", "in the call s", "whole process s"],
+        [["cold cache: compiles every kernel", num(sec.get("cold_s")),
+          num(sec.get("cold_process_s"))],
+         ["warm cache: checked current (what a campaign's parent pays)", num(sec.get("warm_s")),
+          num(sec.get("warm_process_s"))],
+         ["warm cache, no warm-up record: every kernel loaded", num(sec.get("warm_full_s")),
+          num(sec.get("warm_full_process_s"))]],
     )  # fmt: skip
 
 

@@ -16,6 +16,8 @@ parallel. Results are thrown away; nothing is written but numba's cache.
 
 from __future__ import annotations
 
+import importlib
+import json
 import time
 from pathlib import Path
 from typing import Any
@@ -24,6 +26,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from aerohandling.core import threads
+from aerohandling.core.files import atomic_write_text
 from aerohandling.drivers.registry import build_driver
 from aerohandling.drivers.rollout import rollout
 from aerohandling.envs.info import public
@@ -34,6 +37,15 @@ from .campaign import CampaignSpec, load_campaign
 from .store import RunKey
 
 STEPS = 5  # control steps per warm-up run: enough to reach every kernel of a step
+# the modules a built-in driver type's kernels live in (a custom type: always a full warm-up)
+DRIVER_MODULES = {
+    "mpc": "aerohandling.drivers.mpc",
+    "two_point": "aerohandling.drivers.human",
+    "crossover": "aerohandling.drivers.human",
+    "learned": "aerohandling.drivers.learned",
+    "open_loop": "aerohandling.drivers.registry",
+}
+MARKER = "warmup.json"  # in threads.cache_dir(): the kernels a full warm-up left cached
 
 last: dict[str, Any] = {}  # the last call's figures: seconds, compiled (any cache miss), kernels
 
@@ -52,6 +64,77 @@ def _dispatchers() -> list[Any]:
             if isinstance(obj, CPUDispatcher) and obj not in out:
                 out.append(obj)
     return out
+
+
+def _index_size(d: Any) -> int | None:
+    """Entries in a kernel's current cache index (0: none or stale, as numba judges it by
+    the source file's stamp); None for a kernel without a cache."""
+    cache_file = getattr(getattr(d, "_cache", None), "_cache_file", None)
+    if cache_file is None:
+        return None
+    return len(cache_file._load_index())
+
+
+def _key(spec: CampaignSpec) -> str | None:
+    mods = set()
+    for d in spec.drivers.values():
+        if d.type not in DRIVER_MODULES:
+            return None
+        mods.add(DRIVER_MODULES[d.type])
+    root = Path(threads.__file__).resolve().parents[2]  # one entry per checkout / install
+    return f"{root}|" + ",".join(sorted(mods))
+
+
+def _cached_kernels() -> dict[str, list[str]]:
+    """Loaded kernels by name: those with a current cache index and those without one
+    (kernels only called from other kernels are compiled into them, never cached alone)."""
+    out: dict[str, list[str]] = {"cached": [], "empty": []}
+    for d in _dispatchers():
+        size = _index_size(d)
+        if size is not None:
+            out["cached" if size else "empty"].append(f"{d.py_func.__module__}.{d.__name__}")
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def _read_marker() -> dict[str, Any]:
+    try:
+        doc = json.loads((threads.cache_dir() / MARKER).read_text())
+    except (OSError, ValueError):
+        return {}
+    return doc if isinstance(doc, dict) else {}
+
+
+def cache_is_warm(spec: CampaignSpec) -> bool:
+    """Whether every kernel ``spec`` uses is in numba's cache, current, as a full warm-up of
+    the same driver modules left it (then workers load rather than compile: no warm-up
+    needed). False when unsure: a custom driver type, a kernel added or changed since."""
+    key = _key(spec)
+    if key is None:
+        return False
+    seen = _read_marker().get(key)
+    if not isinstance(seen, dict):
+        return False
+    try:
+        importlib.import_module("aerohandling.envs.lane_keep")
+        for mod in key.split("|", 1)[1].split(","):
+            importlib.import_module(mod)
+        now = _cached_kernels()
+    except Exception:  # numba internals moved, a module that does not import: warm up
+        return False
+    return bool(now["cached"]) and now == seen
+
+
+def _write_marker(spec: CampaignSpec) -> None:
+    key = _key(spec)
+    if key is None:
+        return
+    doc = _read_marker()
+    doc[key] = _cached_kernels()
+    try:
+        threads.cache_dir().mkdir(parents=True, exist_ok=True)
+        atomic_write_text(threads.cache_dir() / MARKER, json.dumps(doc, indent=1) + "\n")
+    except OSError:  # a read-only home: the next campaign warms up again, nothing lost
+        pass
 
 
 def _misses() -> int:
@@ -106,12 +189,20 @@ def compile_kernels(spec: CampaignSpec | str | Path | None = None) -> float:
     shipped name; default: the default campaign) uses, in the calling process.
 
     Returns the seconds it took: a compile on a fresh cache (20-60 s), a load from the cache
-    otherwise (well under a few seconds). :data:`last` says which (``compiled``: whether any
-    kernel was compiled rather than loaded).
+    otherwise. Where a full warm-up of the same driver modules already left every kernel
+    cached and the sources have not changed since (:func:`cache_is_warm`), it only checks
+    that. :data:`last` says which (``compiled``: whether any kernel was compiled rather than
+    loaded; ``skipped``: only checked).
     """
     t0 = time.perf_counter()
     if not isinstance(spec, CampaignSpec):
         spec = load_campaign(spec)
+    if cache_is_warm(spec):  # the kernels a full warm-up cached are all still current
+        seconds = time.perf_counter() - t0
+        last.clear()
+        last.update(seconds=seconds, compiled=False, compiles=0, skipped=True,
+                    kernels=len(_dispatchers()))  # fmt: skip
+        return seconds
     seed = spec.seed_list[0]
     cfg = spec.configurations[0]
     done_drivers: set[tuple[str, str]] = set()
@@ -137,9 +228,10 @@ def compile_kernels(spec: CampaignSpec | str | Path | None = None) -> float:
                 if sc.scenario not in done_cores:
                     done_cores.add(sc.scenario)
                     _batched(options, int(seed))
+    _write_marker(spec)
     seconds = time.perf_counter() - t0
     misses = _misses() - misses0
     last.clear()
-    last.update(seconds=seconds, compiled=misses > 0, compiles=misses,
+    last.update(seconds=seconds, compiled=misses > 0, compiles=misses, skipped=False,
                 kernels=len(_dispatchers()))  # fmt: skip
     return seconds

@@ -71,7 +71,7 @@ def test_render_fills_tables_and_check_flags_stale_files_without_writing(tmp_pat
     assert "stale table" not in text
     assert "<!-- perf:campaign.warm_s -->41.3 s<!-- /perf:campaign.warm_s -->" in text
     assert "| one car, MF tyres (RK4 x2), us/step | 5.31 |" in text
-    assert "| 3.40 | 2.00 | 1.7x | 1.0 |" in text  # M vehicle-steps/s, ratio, load
+    assert "| 3.40 | 2.00 | 1.70x | 1.0 |" in text  # M vehicle-steps/s, ratio, load
     assert "load average 1.5-2.5" in text and "commit abc1234" in text
     # a section nobody measured yet keeps its marker and says so
     assert "<!-- perf:env -->\n*Not measured yet: `python benchmarks/bench_env.py`" in text
