@@ -16,14 +16,17 @@ yet renders as a line saying so and which benchmark records it.
 
 Section layouts (the keys each benchmark records; a missing key renders as "-"):
 
-- ``env`` (bench_env.py): rows ``bare``, ``campaign_setup``, ``n1024_linear``, ``n1024_mf``,
-  each ``{us_per_step, peer_us_per_step, ratio, ratio_per_sim_s, m_vehicle_steps_per_s}``
-  (us per env step, or per batched step for the N rows; the peer is highway-env
-  lane-keeping-v0 through ``gym.make`` with the same action source; ratio = peer / ours).
-- ``mpc`` (bench_mpc.py) and ``learned_driver`` (bench_learned_driver.py): each row a key
-  whose value holds ``{label, median_us, p99_us, reference, reference_median_us, ratio,
-  parity}`` (ratio = reference / ours; parity: the largest deviation from the reference).
-- ``campaign`` (the campaign benchmark): ``{warm_s, cold_s, runs, workers, backend}``.
+- ``env`` (bench_env.py): ``single`` {``bare|campaign|highway-env/precomputed|sample``:
+  {us_per_step, ratio_steps (peer us / ours), ratio_sim_time}}, and
+  ``vector_n1024_M_vehicle_steps_per_s`` {``linear|magic_formula/default|serial|parallel``}.
+- ``mpc`` (bench_mpc.py): ``controller_step`` {case: {median_us, p99_us, reference_median_us,
+  reference_p99_us, ratio_reference_over_default, shortcut_share}}, ``qp_solve_ms``
+  {qpoases_median, qpoases_p99, ipopt_sparse_median, ipopt_condensed_median}.
+- ``learned_driver`` (bench_learned_driver.py): ``inference`` {call: {median_us, p99_us,
+  ratio_sb3_over_this}, act_batch_per_car_us_n1024, parity {max_abs_vs_sb3_predict_batch,
+  max_abs_vs_sb3_predict_single, batch_rows_bitwise_equal}}, ``sdlp_ratio_learned_over_mpc``.
+- ``campaign`` (bench_campaign.py): evaluate_s_ / process_s_ batched_warm, per_run_warm,
+  batched_cold; speedup_batched_vs_per_run, kernel_warmup_s_cold, runs, workers.
 - ``plant``, ``threading``, ``compile`` (bench_plant.py): see that script.
 Every section carries ``context`` (date, load average at start and end, commit).
 """
@@ -120,57 +123,109 @@ def _caption(name: str, sec: dict) -> str:
     return "Measured by " + ", ".join(bits) + same_run + "."
 
 
-def _rows_of(sec: dict, order: tuple[str, ...] = ()) -> list[tuple[str, dict]]:
-    """(key, row) for every dict-valued entry of a section, ``order`` first."""
-    keys = [k for k in order if isinstance(sec.get(k), dict)]
-    keys += [k for k, v in sec.items() if isinstance(v, dict) and k != "context" and k not in keys]
-    return [(k, sec[k]) for k in keys]
-
-
-ENV_LABELS = {
-    "bare": "single env, bare (no privileged info, no road)",
-    "campaign_setup": "single env, campaign setup (privileged info, ISO road A)",
-    "n1024_linear": "vector env N = 1024, linear tyres",
-    "n1024_mf": "vector env N = 1024, MF tyres",
-}
+ENV_SETUPS = {"bare": "bare (defaults)", "campaign": "campaign setup (privileged info, road A)"}
+ENV_SOURCES = {"precomputed": "precomputed", "sample": "`action_space.sample()`"}
+TYRES = {"linear": "linear tyres", "magic_formula": "MF tyres"}
 
 
 def table_env(sec: dict) -> str:
+    single = sec.get("single") or {}
     rows = []
-    for k, r in _rows_of(sec, tuple(ENV_LABELS)):
-        rows.append([
-            r.get("label") or ENV_LABELS.get(k, k), num(r.get("us_per_step")),
-            num(r.get("peer_us_per_step")), ratio(r.get("ratio")),
-            ratio(r.get("ratio_per_sim_s")), num(r.get("m_vehicle_steps_per_s")),
-        ])  # fmt: skip
-    head = ["setup", "aerohandling us/step", "highway-env us/step", "ratio",
-            "ratio per simulated second", "M vehicle-steps/s"]  # fmt: skip
-    return _table(head, rows)
+    for setup, what in ENV_SETUPS.items():
+        for source, how in ENV_SOURCES.items():
+            r, peer = single.get(f"{setup}/{source}"), single.get(f"highway-env/{source}")
+            if r is None:
+                continue
+            rows.append([what, how, num(r.get("us_per_step")),
+                         num(_get(peer, "us_per_step")), ratio(r.get("ratio_steps")),
+                         ratio(r.get("ratio_sim_time"))])  # fmt: skip
+    out = _table(["single env via `gym.make`", "actions", "aerohandling us/step",
+                  "highway-env us/step", "ratio per step", "ratio per simulated second"],
+                 rows)  # fmt: skip
+    vec = sec.get("vector_n1024_M_vehicle_steps_per_s") or {}
+    if vec:
+        vrows = [[TYRES.get(t, t), *(num(vec.get(f"{t}/{k}")) for k in
+                  ("default", "serial", "parallel"))] for t in TYRES]  # fmt: skip
+        out += "\n\n" + _table(["vector env N = 1024, M vehicle-steps/s", "default kernel",
+                                 "serial", "parallel"], vrows)  # fmt: skip
+    return out
 
 
-def table_timing(sec: dict) -> str:
+def table_mpc(sec: dict) -> str:
     rows = []
-    for k, r in _rows_of(sec):
-        rows.append([
-            r.get("label") or k.replace("_", " "), num(r.get("median_us")), num(r.get("p99_us")),
-            str(r.get("reference") or "-"), num(r.get("reference_median_us")),
-            ratio(r.get("ratio")), num(r.get("parity")),
-        ])  # fmt: skip
-    head = ["figure", "median us", "p99 us", "reference (same run)", "reference median us",
-            "ratio", "parity (max deviation)"]  # fmt: skip
-    return _table(head, rows)
+    for label, r in (sec.get("controller_step") or {}).items():
+        rows.append([label, num(r.get("median_us")), num(r.get("p99_us")),
+                     num(r.get("reference_median_us")), num(r.get("reference_p99_us")),
+                     ratio(r.get("ratio_reference_over_default")),
+                     num(_pct(r.get("shortcut_share"))) + " %"])  # fmt: skip
+    out = _table(["`MPCDriver.act`, whole controller step", "median us", "p99 us",
+                  "reference median us", "reference p99 us", "ratio", "QP shortcut taken"],
+                 rows)  # fmt: skip
+    out += ("\n\nReference: the same controller with qpOASES on every step and the time-varying "
+            "Kalman filter, interleaved in the same run.")  # fmt: skip
+    qp = sec.get("qp_solve_ms") or {}
+    if qp:
+        med = qp.get("qpoases_median")
+        out += "\n\n" + _table(
+            ["QP solve (every QP of a closed loop)", "median ms", "p99 ms", "ratio to qpOASES"],
+            [["qpOASES, in the loop", num(med), num(qp.get("qpoases_p99")), "1.00x"],
+             ["IPOPT, sparse multiple shooting", num(qp.get("ipopt_sparse_median")), "-",
+              ratio(_ratio(qp.get("ipopt_sparse_median"), med))],
+             ["IPOPT, condensed QP", num(qp.get("ipopt_condensed_median")), "-",
+              ratio(_ratio(qp.get("ipopt_condensed_median"), med))]],
+        )  # fmt: skip
+    return out
+
+
+def table_learned(sec: dict) -> str:
+    inf = sec.get("inference") or {}
+    rows = [[name, num(r.get("median_us")), num(r.get("p99_us")),
+             ratio(r.get("ratio_sb3_over_this"))]
+            for name, r in inf.items() if isinstance(r, dict) and "median_us" in r]  # fmt: skip
+    out = _table(["`LearnedDriver` call, one observation", "median us", "p99 us",
+                  "SB3 predict / this"], rows)  # fmt: skip
+    par = inf.get("parity") or {}
+    notes = []
+    if inf.get("act_batch_per_car_us_n1024") is not None:
+        notes.append(f"`act_batch` at N = 1024: {num(inf['act_batch_per_car_us_n1024'])} us "
+                     "per car")  # fmt: skip
+    if par:
+        notes.append(
+            f"Parity with SB3 `predict` (max abs action difference): "
+            f"{_sci(par.get('max_abs_vs_sb3_predict_batch'))} batched, "
+            f"{_sci(par.get('max_abs_vs_sb3_predict_single'))} one observation per call; "
+            f"batch rows bitwise equal to single calls: "
+            f"{'yes' if par.get('batch_rows_bitwise_equal') else 'no'}"
+        )
+    sd = sec.get("sdlp_ratio_learned_over_mpc") or {}
+    if sd:
+        notes.append("SDLP learned / MPC: " + ", ".join(f"{ratio(v)} ({k})"
+                                                         for k, v in sd.items()))  # fmt: skip
+    return out + "".join(f"\n\n{n}." for n in notes)
 
 
 def table_campaign(sec: dict) -> str:
-    what = "default campaign"
+    what = "default campaign" if sec.get("campaign") in (None, "default") else sec["campaign"]
     if sec.get("runs"):
         what += f", {sec['runs']} runs"
-    if sec.get("backend"):
-        what += f", {sec['backend']}" + (f" x {sec['workers']}" if sec.get("workers") else "")
-    return _table(
-        ["campaign", "warm cache s", "cold cache s"],
-        [[what, num(sec.get("warm_s")), num(sec.get("cold_s"))]],
-    )
+    if sec.get("workers"):
+        what += f", {sec['workers']} workers"
+    rows = [
+        ["batched, warm numba cache", num(sec.get("evaluate_s_batched_warm")),
+         num(sec.get("process_s_batched_warm"))],
+        ["one run at a time (reference), warm cache", num(sec.get("evaluate_s_per_run_warm")),
+         num(sec.get("process_s_per_run_warm"))],
+        ["batched, cold cache (fresh checkout)", num(sec.get("evaluate_s_batched_cold")),
+         num(sec.get("process_s_batched_cold"))],
+    ]  # fmt: skip
+    out = _table([what, "`evaluate()` s", "whole process s"], rows)
+    bits = []
+    if sec.get("speedup_batched_vs_per_run") is not None:
+        bits.append(f"batched / one at a time: {ratio(sec['speedup_batched_vs_per_run'])} faster")
+    if sec.get("kernel_warmup_s_cold") is not None:
+        bits.append(f"kernel compile in the parent on the cold cache: "
+                    f"{num(sec['kernel_warmup_s_cold'])} s")  # fmt: skip
+    return out + ("\n\n" + "; ".join(bits) + "." if bits else "")
 
 
 def table_plant(sec: dict) -> str:
@@ -224,6 +279,14 @@ def table_compile(sec: dict) -> str:
     )  # fmt: skip
 
 
+def _pct(v: Any) -> float | None:
+    return None if v is None else 100.0 * float(v)
+
+
+def _sci(v: Any) -> str:
+    return "-" if v is None else f"{float(v):.1e}"
+
+
 def _ratio(a: Any, b: Any) -> float | None:
     try:
         return float(a) / float(b)
@@ -237,8 +300,8 @@ def _scale(v: Any) -> float | None:
 
 TABLES: dict[str, Callable[[dict], str]] = {
     "env": table_env,
-    "mpc": table_timing,
-    "learned_driver": table_timing,
+    "mpc": table_mpc,
+    "learned_driver": table_learned,
     "campaign": table_campaign,
     "plant": table_plant,
     "threading": table_threading,
@@ -266,9 +329,9 @@ def _inline(name: str, data: dict) -> str:
         return _load(sec.get("context")) if last == "load" else num(v, 2)
     if "ratio" in last:
         return ratio(v)
-    for suffix, unit in (("_us", " us"), ("_ms", " ms"), ("_s", " s")):
-        if last.endswith(suffix):
-            return num(v) + unit
+    for unit in ("us", "ms", "s"):  # evaluate_s_batched_warm, p99_us, ...
+        if last.endswith(f"_{unit}") or f"_{unit}_" in last:
+            return f"{num(v)} {unit}"
     if last.startswith("m_") and last.endswith("_per_s"):
         return num(v) + " M"
     return num(v)

@@ -32,9 +32,10 @@ def _tree(tmp_path: Path, readme: str) -> Path:
     return tmp_path
 
 
-README = """# t
+W = "perf:campaign.evaluate_s_batched_warm"
+README = f"""# t
 
-Campaign: <!-- perf:campaign.warm_s -->old<!-- /perf:campaign.warm_s --> warm.
+Campaign: <!-- {W} -->old<!-- /{W} --> warm.
 
 <!-- perf:plant -->
 stale table
@@ -61,7 +62,8 @@ def _args(root: Path, results: Path) -> list[str]:
 def test_render_fills_tables_and_check_flags_stale_files_without_writing(tmp_path):
     root = _tree(tmp_path, README)
     results = tmp_path / "perf.json"
-    results.write_text(json.dumps({"plant": PLANT, "campaign": {"warm_s": 41.26, "cold_s": 70}}))
+    campaign = {"evaluate_s_batched_warm": 41.26, "evaluate_s_batched_cold": 70}
+    results.write_text(json.dumps({"plant": PLANT, "campaign": campaign}))
     before = (root / "README.md").read_bytes()
     res = _run("--check", *_args(root, results))
     assert res.returncode == 1 and "README.md: out of date" in res.stdout
@@ -69,7 +71,7 @@ def test_render_fills_tables_and_check_flags_stale_files_without_writing(tmp_pat
     assert _run(*_args(root, results)).returncode == 0
     text = (root / "README.md").read_text()
     assert "stale table" not in text
-    assert "<!-- perf:campaign.warm_s -->41.3 s<!-- /perf:campaign.warm_s -->" in text
+    assert f"<!-- {W} -->41.3 s<!-- /{W} -->" in text
     assert "| one car, MF tyres (RK4 x2), us/step | 5.31 |" in text
     assert "| 3.40 | 2.00 | 1.70x | 1.0 |" in text  # M vehicle-steps/s, ratio, load
     assert "load average 1.5-2.5" in text and "commit abc1234" in text
@@ -83,7 +85,7 @@ def test_no_results_file_renders_not_measured_yet(tmp_path):
     root = _tree(tmp_path, README)
     assert _run(*_args(root, tmp_path / "absent.json")).returncode == 0
     text = (root / "README.md").read_text()
-    assert "perf:campaign.warm_s -->not measured yet<!--" in text
+    assert f"{W} -->not measured yet<!--" in text
     assert text.count("Not measured yet") == 2
 
 
@@ -116,3 +118,55 @@ def test_unreadable_results_exit_2_naming_the_file(tmp_path):
     res = _run(*_args(root, bad))
     assert res.returncode == 2 and "perf.json" in res.stderr and "JSON" in res.stderr
     assert (root / "README.md").read_bytes() == before
+
+
+SAMPLE = {  # the layouts the other benchmarks record (bench_env, bench_mpc, ...)
+    "env": {
+        "single": {
+            "bare/precomputed": {"us_per_step": 20.0, "ratio_steps": 12.5, "ratio_sim_time": 1.25},
+            "campaign/sample": {"us_per_step": 40.0, "ratio_steps": 6.0, "ratio_sim_time": 0.6},
+            "highway-env/precomputed": {"us_per_step": 250.0},
+            "highway-env/sample": {"us_per_step": 240.0},
+        },
+        "vector_n1024_M_vehicle_steps_per_s": {"linear/default": 5.5, "linear/serial": 3.1,
+                                               "magic_formula/parallel": 1.2},
+    },
+    "mpc": {
+        "controller_step": {"straight": {"median_us": 60.0, "p99_us": 250.0,
+                                         "reference_median_us": 300.0,
+                                         "ratio_reference_over_default": 5.0,
+                                         "shortcut_share": 0.9}},
+        "qp_solve_ms": {"qpoases_median": 0.07, "qpoases_p99": 0.2, "ipopt_sparse_median": 7.7},
+    },
+    "learned_driver": {
+        "inference": {"act (compiled kernel)": {"median_us": 3.0, "p99_us": 9.0,
+                                                "ratio_sb3_over_this": 133.0},
+                      "act_batch_per_car_us_n1024": 0.4,
+                      "parity": {"max_abs_vs_sb3_predict_batch": 2e-7,
+                                 "batch_rows_bitwise_equal": True}},
+    },
+    "campaign": {"evaluate_s_batched_warm": 48.0, "evaluate_s_per_run_warm": 120.0,
+                 "evaluate_s_batched_cold": 90.0, "speedup_batched_vs_per_run": 2.5,
+                 "runs": 120, "workers": 2},
+}  # fmt: skip
+
+
+def test_the_other_benchmarks_sections_render(tmp_path):
+    readme = "".join(f"<!-- perf:{k} -->\n<!-- /perf:{k} -->\n\n" for k in SAMPLE)
+    root = _tree(tmp_path, readme)
+    results = tmp_path / "perf.json"
+    results.write_text(json.dumps(SAMPLE))
+    assert _run(*_args(root, results)).returncode == 0
+    text = (root / "README.md").read_text()
+    assert "| bare (defaults) | precomputed | 20.0 | 250 | 12.5x | 1.25x |" in text
+    assert (
+        "| campaign setup (privileged info, road A) | `action_space.sample()` | 40.0 | 240 |"
+        in text
+    )
+    assert "| linear tyres | 5.50 | 3.10 | - |" in text
+    assert "| straight | 60.0 | 250 | 300 | - | 5.00x | 90.0 % |" in text
+    assert "| IPOPT, sparse multiple shooting | 7.70 | - | 110x |" in text
+    assert "| act (compiled kernel) | 3.00 | 9.00 | 133x |" in text
+    assert "2.0e-07 batched" in text and "bitwise equal to single calls: yes" in text
+    assert "| batched, warm numba cache | 48.0 | - |" in text and "2.50x faster" in text
+    assert "Not measured yet" not in text

@@ -9,11 +9,12 @@ the serial kernel is taken (a parallel launch costs more than it saves there).
 
 :func:`configure` runs once at import of ``aerohandling.vehicle`` / ``aerohandling.aero_models``
 (before any kernel is compiled or run); :func:`use_parallel` is what every batched kernel asks.
-A user's own ``NUMBA_THREADING_LAYER`` (or ``_PRIORITY``), ``OMP_WAIT_POLICY``, ``NUMBA_NUM_THREADS`` and
-``NUMBA_CACHE_DIR`` are kept as they are. ``AEROHANDLING_PARALLEL_MIN_N`` (an integer >= 1)
-moves the number of cars from which the parallel kernel is taken; ``AEROHANDLING_PARALLEL``
-(``0``/``1``) turns it off or on for every N >= 2; ``AEROHANDLING_THREADS=numba`` leaves numba's
-own defaults untouched (the benchmark's reference).
+A user's own ``NUMBA_THREADING_LAYER`` (or ``_PRIORITY``), ``OMP_WAIT_POLICY``,
+``NUMBA_NUM_THREADS`` and ``NUMBA_CACHE_DIR`` are kept as they are.
+``AEROHANDLING_PARALLEL_MIN_N`` (an integer >= 1) moves the number of cars from which the
+parallel kernel is taken; ``AEROHANDLING_PARALLEL`` (``0``/``1``) turns it off or on for every
+N >= 2; ``AEROHANDLING_THREADS=numba`` leaves numba's own defaults untouched (the benchmark's
+reference).
 
 Imports no numerical module unless numba is already imported (the CLI's help stays light).
 """
@@ -25,11 +26,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-# Measured (bench_plant.py, section threading; 2 cores, N = 64..1024, linear and MF tyres):
-# OpenMP with its default spin-wait is 1.3-2.0x serial idle but 0.1-0.6x beside two busy
-# loops; with OMP_WAIT_POLICY=PASSIVE 1.1-1.8x idle and 0.97-1.5x loaded from N = 256 on
-# (0.55-0.9x below); workqueue 0.5-1.0x idle (and not safe for concurrent callers).
-# Hence: OpenMP first (workqueue where it is missing), passive wait, serial below 256 cars.
+# Measured (bench_plant.py, section threading; 2 cores, N = 64..1024, linear and MF tyres;
+# parallel / serial): OpenMP with its default spin-wait 1.3-2.0x at load 0.9 but 0.1-0.6x
+# beside two busy loops, and 0.02-0.6x at load 5-7; with OMP_WAIT_POLICY=PASSIVE 1.1-1.8x at
+# load 0.9 and 0.97-4x loaded from N = 256 on (0.55-1.0x below); workqueue 0.5-1.2x at load
+# 0.9 (and not safe for concurrent callers). Hence: OpenMP first (workqueue where it is
+# missing), passive wait, serial below 256 cars.
 LAYER_PRIORITY = "omp tbb workqueue"
 DEFAULT_MIN_N = 256
 
