@@ -115,8 +115,11 @@ def cache_is_warm(spec: CampaignSpec) -> bool:
     if not isinstance(seen, dict):
         return False
     try:
-        importlib.import_module("aerohandling.envs.lane_keep")
-        for mod in key.split("|", 1)[1].split(","):
+        # the driver modules and every module the full warm-up found kernels in (some are
+        # only imported when a core or driver is built)
+        names = {n.rsplit(".", 1)[0] for n in [*seen.get("cached", []), *seen.get("empty", [])]}
+        for mod in sorted({"aerohandling.envs.lane_keep", *key.split("|", 1)[1].split(","),
+                           *names}):  # fmt: skip
             importlib.import_module(mod)
         now = _cached_kernels()
     except Exception:  # numba internals moved, a module that does not import: warm up

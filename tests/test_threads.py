@@ -23,6 +23,19 @@ ENV_KEYS = ("NUMBA_THREADING_LAYER", "NUMBA_THREADING_LAYER_PRIORITY", "OMP_WAIT
             "AEROHANDLING_PARALLEL_MIN_N", "XDG_CACHE_HOME")  # fmt: skip
 
 
+@pytest.fixture(autouse=True)
+def _fresh_policy():
+    """use_parallel reads the environment once per process: again for every test."""
+    threads.refresh()
+    yield
+    threads.refresh()
+
+
+def _set(monkeypatch, name, value):
+    monkeypatch.setenv(name, value)
+    threads.refresh()
+
+
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="one thread: no parallel kernel")
 @pytest.mark.parametrize("tyres", ["linear", "magic_formula"])
 def test_parallel_and_serial_kernels_give_bitwise_equal_states(tyres):
@@ -59,13 +72,16 @@ def test_use_parallel_default_threshold(monkeypatch):
 
 def test_use_parallel_honours_the_environment(monkeypatch):
     monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", 4)
-    monkeypatch.setenv("AEROHANDLING_PARALLEL_MIN_N", "8")
+    _set(monkeypatch, "AEROHANDLING_PARALLEL_MIN_N", "8")
     assert threads.use_parallel(8) and not threads.use_parallel(7)
-    monkeypatch.setenv("AEROHANDLING_PARALLEL", "0")
+    _set(monkeypatch, "AEROHANDLING_PARALLEL", "0")
     assert not threads.use_parallel(100_000)
-    monkeypatch.setenv("AEROHANDLING_PARALLEL", "1")
+    _set(monkeypatch, "AEROHANDLING_PARALLEL", "1")
     assert threads.use_parallel(2) and not threads.use_parallel(1)
+    monkeypatch.setenv("AEROHANDLING_PARALLEL", "0")  # read once: no effect until refresh()
+    assert threads.use_parallel(2)
     monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", 1)  # a user's NUMBA_NUM_THREADS=1
+    threads.refresh()
     assert not threads.use_parallel(100_000)
     assert VehiclePlant(load_vehicle(), 300)._parallel is False
 

@@ -43,7 +43,7 @@ def test_compile_kernels_compiles_every_plant_kernel_then_only_checks(tmp_path, 
     # a kernel the marker does not know (new or changed code): a full warm-up again
     doc = json.loads(marker.read_text())
     for entry in doc.values():
-        entry["cached"].append("aerohandling.envs.fused.new_kernel")
+        entry["cached"].append("aerohandling.vehicle.plant.new_kernel")
     marker.write_text(json.dumps(doc))
     warmup.compile_kernels(spec)
     assert warmup.last["skipped"] is False and warmup.last["compiles"] == 0  # loads, no compile

@@ -121,42 +121,49 @@ def configure() -> dict[str, Any]:
     return chosen
 
 
-def _env_int(name: str) -> int | None:
-    raw = os.environ.get(name, "").strip()
-    if not raw:
-        return None
-    try:
-        value = int(raw)
-    except ValueError:
-        value = 0
-    if value < 1:
-        from .config import ConfigError
+def _parse_min_n(parallel: str | None, min_n: str | None) -> int:
+    from .config import ConfigError
 
-        raise ConfigError(f"environment variable {name} must be an integer >= 1, got {raw!r}")
-    return value
-
-
-def min_parallel_n() -> int:
-    """The number of cars from which a batched kernel takes its parallel variant."""
-    raw = os.environ.get(ENV_PARALLEL, "").strip()
+    raw = (parallel or "").strip()
     if raw:
         if raw not in ("0", "1"):
-            from .config import ConfigError
-
             raise ConfigError(
                 f"environment variable {ENV_PARALLEL} must be 0 (never parallel) or 1 "
                 f"(parallel from 2 cars), got {raw!r}"
             )
         return 2 if raw == "1" else sys.maxsize
-    n = _env_int(ENV_MIN_N)
-    return DEFAULT_MIN_N if n is None else n
+    raw = (min_n or "").strip()
+    if not raw:
+        return DEFAULT_MIN_N
+    try:
+        value = int(raw)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise ConfigError(f"environment variable {ENV_MIN_N} must be an integer >= 1, got {raw!r}")
+    return value
+
+
+def min_parallel_n() -> int:
+    """The number of cars from which a batched kernel takes its parallel variant (read from
+    the environment now)."""
+    return _parse_min_n(os.environ.get(ENV_PARALLEL), os.environ.get(ENV_MIN_N))
+
+
+_policy: tuple[int, int] | None = None  # (min_parallel_n, num_threads), read on first use
+
+
+def refresh() -> None:
+    """Read the environment again (use_parallel reads it once per process: it runs on every
+    batched step, and an environment lookup costs more than the decision)."""
+    global _policy
+    _policy = None
 
 
 def num_threads() -> int:
     """Threads a parallel kernel would use (NUMBA_NUM_THREADS, default: the usable cores)."""
-    if "numba" in sys.modules:
-        import numba
-
+    numba = sys.modules.get("numba")
+    if numba is not None:
         return int(numba.config.NUMBA_NUM_THREADS)
     raw = os.environ.get("NUMBA_NUM_THREADS", "").strip()
     if raw.isdigit():
@@ -166,10 +173,14 @@ def num_threads() -> int:
 
 def use_parallel(n: int) -> bool:
     """Whether an ``n``-car kernel should take its parallel variant on this machine now:
-    more than one thread available and ``n`` at least :func:`min_parallel_n`."""
+    more than one thread available and ``n`` at least :func:`min_parallel_n` (both read on
+    the first call; :func:`refresh` reads them again)."""
+    global _policy
     if n < 1:
         raise ValueError(f"number of cars n must be >= 1, got {n}")
-    return num_threads() > 1 and n >= min_parallel_n()
+    if _policy is None:
+        _policy = (min_parallel_n(), num_threads())
+    return n >= _policy[0] and _policy[1] > 1
 
 
 def describe() -> dict[str, Any]:
