@@ -41,7 +41,7 @@ def _inputs(n: int, steps: int, seed: int) -> np.ndarray:
     ids=["rk4-mf", "zoh", "rk4-torque"],
 )
 def test_batched_equals_single_bitwise(vehicle, opts):
-    n, steps = 70, 200  # n >= 64 takes the parallel kernel
+    n, steps = 70, 200  # serial by default (use_parallel); test_threads: parallel == serial
     u = _inputs(n, steps, 1)
     batch = VehiclePlant(vehicle, n, opts)
     for k in range(steps):
