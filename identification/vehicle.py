@@ -35,6 +35,7 @@ import numba
 import numpy as np
 from scipy import signal
 
+import aerohandling.core.numba_setup  # noqa: F401  (cache dir before the kernels below)
 from aerohandling.measurements.bundle import Bundle, BundleError
 
 from .core import (
