@@ -261,9 +261,12 @@ def table_threading(sec: dict) -> str:
         for load, res in by.items():
             for tyres in ("linear", "mf"):
                 cells = [ratio(_get(res, tyres, str(n), "ratio")) for n in ns]
-                rows.append([variant, load, num(res.get("load_average"), 2), tyres, *cells])
-    head = ["threading layer", "load", "load average", "tyres", *[f"N = {n}" for n in ns]]
-    return ("Parallel / serial vehicle-steps/s (>= 1x: the parallel kernel wins):\n\n"
+                loops = {"idle": "none", "load4": "two"}.get(load, load)
+                rows.append([variant, loops, num(res.get("load_average"), 2), tyres, *cells])
+    head = ["threading layer", "busy loops beside it", "load average at start", "tyres",
+            *[f"N = {n}" for n in ns]]  # fmt: skip
+    return ("Parallel / serial vehicle-steps/s (>= 1x: the parallel kernel wins; `omp`: numba's "
+            "default spin-wait, `policy`: what `configure()` picks):\n\n"
             + _table(head, rows))  # fmt: skip
 
 
