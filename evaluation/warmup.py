@@ -11,7 +11,10 @@ a single env (the campaign's env options, the first configuration) with the driv
 the campaign builds it (``act_batch`` too where the driver has it); a batched core of 2 cars
 and, where :func:`aerohandling.core.threads.use_parallel` would take the parallel kernels,
 one of that many cars; the bare plant with linear and magic-formula tyres, serial and
-parallel. Results are thrown away; nothing is written but numba's cache.
+parallel. Results are thrown away; nothing is written but numba's cache and a small record
+of which kernels it left cached (``$XDG_CACHE_HOME/aerohandling/numba/warmup.json``), which
+lets the next campaign with the same driver modules skip all this while every kernel is
+still cached and current (:func:`cache_is_warm`).
 """
 
 from __future__ import annotations
@@ -156,12 +159,12 @@ def _plants() -> None:
                 plant.step(u)
 
 
-def _batched(options: dict[str, Any], seed: int) -> None:
+def _batched(cfg: Any, seed: int) -> None:
     """The N-car core the batched campaigns step: 2 cars, and the parallel size if any."""
-    cfg = LaneKeepEnv(**options).config
     sizes = [2]
-    if threads.num_threads() > 1 and threads.min_parallel_n() < 100_000:
-        sizes.append(max(2, threads.min_parallel_n()))
+    n_par = max(2, threads.min_parallel_n())
+    if n_par < 100_000 and threads.use_parallel(n_par):
+        sizes.append(n_par)
     for n in sizes:
         core = LaneKeepCore(cfg, n)
         core.reset_cars(np.arange(n), np.arange(seed, seed + n))
@@ -225,12 +228,10 @@ def compile_kernels(spec: CampaignSpec | str | Path | None = None) -> float:
                 driver = build_driver(d.type, d.profile, d.path, d.options, name=drv)
                 env = LaneKeepEnv(**options)
                 rollout(driver, int(seed), STEPS * env.config.dt, env=env)
-                _driver_batch(
-                    build_driver(d.type, d.profile, d.path, d.options, name=drv), options, seed
-                )
+                _driver_batch(driver, options, int(seed))  # reset_batch starts it afresh
                 if sc.scenario not in done_cores:
                     done_cores.add(sc.scenario)
-                    _batched(options, int(seed))
+                    _batched(env.config, int(seed))
     _write_marker(spec)
     seconds = time.perf_counter() - t0
     misses = _misses() - misses0
