@@ -74,6 +74,7 @@ def test_clipped_like_act(driver: LearnedDriver, tmp_path: Path) -> None:
     with torch.no_grad():
         hot.policy.action_net.weight.mul_(10.0)
         hot.policy.action_net.bias.mul_(10.0)
+    hot.refresh_weights()  # the compiled kernel acts on a copy of the weights
     path = export_onnx(hot, tmp_path / "hot.onnx")
     obs = observations(driver, n=400)
     ref = np.array([hot.act(o) for o in obs])
