@@ -72,7 +72,7 @@ def closed_loop(vehicle, options: MPCOptions, steps: int, seed: int = 1, record:
                 {
                     "g": sv.g.copy(), "lba": sv.lba.copy(), "uba": sv.uba.copy(),
                     "lbx": sv.lbx.copy(), "ubx": sv.ubx.copy(), "x0": sv.x0.copy(),
-                    "x": sv.x.copy(), "state": mpc._last_x.copy(), "W": mpc._last_W.copy(),
+                    "x": sv.x.copy(), "state": mpc.last_qp_inputs[0], "W": mpc.last_qp_inputs[1],
                 }
             )  # fmt: skip
         aero = a * aero + math.sqrt(1 - a * a) * rng.standard_normal(2) * 300.0

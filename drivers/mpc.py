@@ -31,6 +31,14 @@ the MPC
 A solver failure (exception, non-success status, non-finite result) never stops a run: the
 previous plan, shifted by the time elapsed since it was computed, is applied instead, and
 ``stats`` counts it.
+
+Per control step the QP is often unconstrained at its optimum (a straight, small errors): the
+unconstrained minimiser U = Kx x0 + Kw W + k0 (precomputed from a Cholesky factorisation of
+the Hessian, slacks at 0) is tried first and used when it satisfies every constraint, which
+makes it the QP's unique optimum (``qp_shortcut``; ``stats['shortcuts']`` counts them); the
+solver runs otherwise, as before. The delay prediction is one precomputed affine map, the
+preview is sampled with precomputed interpolation indices, and the observer runs at its
+steady-state gain (``observer_gain``).
 """
 
 from __future__ import annotations
@@ -49,7 +57,7 @@ from typing import Any, Literal
 import casadi as ca
 import numpy as np
 from pydantic import BaseModel, ConfigDict
-from scipy.linalg import solve_discrete_are
+from scipy.linalg import cho_factor, cho_solve, solve_discrete_are
 
 from aerohandling.core.config import (
     ConfigError,
@@ -66,8 +74,8 @@ from .observer import (
     DEFAULT_NOISE,
     DEFAULT_SENSORS,
     SENSORS,
+    STATE_SENSORS,
     DisturbanceObserver,
-    sensor_measurements,
 )
 from .prediction import (
     LATERAL_INDEX,
@@ -83,6 +91,8 @@ from .prediction import (
     with_lag,
 )
 
+_LATERAL = np.array(LATERAL_INDEX)
+_ONE = np.ones(1)
 SOLVERS = ("qpoases", "daqp", "osqp", "proxqp", "qrqp", "highs")
 _SOLVER_DEFAULTS: dict[str, dict[str, Any]] = {
     "qpoases": {"printLevel": "none", "sparse": False, "hessian_type": "posdef"},
@@ -152,10 +162,14 @@ class MPCOptions:
     observer_moment_rate: float = 400.0  # N m/sqrt(s), random walk of the yaw moment
     observer_noise: dict[str, float] = field(default_factory=dict)  # sensor std, SI
     # prediction model and solver
+    # observer gain: 'steady' (the DARE's, one per model), 'time_varying' (the covariance
+    # recursion) or 'auto' (steady with the fixed linear model, time-varying with 'successive')
+    observer_gain: Literal["auto", "steady", "time_varying"] = "auto"
     model: Literal["linear", "successive"] = "linear"
     relinearize_every: int = 1  # solves between re-linearisations ('successive')
     solver: str = "qpoases"
     solver_options: dict[str, Any] = field(default_factory=dict)
+    qp_shortcut: bool = True  # the unconstrained minimiser where it is feasible (no solver)
 
     def __post_init__(self) -> None:
         for name in (
@@ -198,6 +212,13 @@ class MPCOptions:
             if k not in DEFAULT_NOISE:
                 raise ValueError(f"observer_noise: unknown sensor {k!r}, allowed {SENSORS}")
             _check(f"observer_noise[{k!r}]", v, 0.0, 1e3, lo_open=True)
+        if self.observer_gain not in ("auto", "steady", "time_varying"):
+            raise ValueError(
+                "observer_gain must be 'auto', 'steady' or 'time_varying', got "
+                f"{self.observer_gain!r}"
+            )
+        if not isinstance(self.qp_shortcut, bool):
+            raise ValueError(f"qp_shortcut must be true or false, got {self.qp_shortcut!r}")
         if self.model not in ("linear", "successive"):
             raise ValueError(f"model must be 'linear' or 'successive', got {self.model!r}")
         if not (isinstance(self.relinearize_every, int) and 1 <= self.relinearize_every):
@@ -223,6 +244,17 @@ class _QP:
     lim: np.ndarray  # |row - offset| <= lim for the angle rows; torque rows one-sided
     n_angle: int
     reach: np.ndarray  # per constraint row: max |A_u U| over the rate box
+    # maps of v = [x0, F_y, M_z, kappa_0 .. kappa_{N-1}] (the disturbance held over the
+    # horizon): [constraint-row offsets; U_free; A_u U_free] = Ms v + ms, with U_free =
+    # -H_uu^-1 g_u the minimiser with the slacks at 0; the linear term g = Mg v + g0
+    Ms: np.ndarray | None = None
+    ms: np.ndarray | None = None
+    Mg: np.ndarray | None = None
+    # row bounds lba = min(lo - offset, relax_lo), uba = max(hi - offset, relax_hi)
+    lo: np.ndarray | None = None
+    hi: np.ndarray | None = None
+    relax_lo: np.ndarray | None = None
+    relax_hi: np.ndarray | None = None
 
 
 @contextmanager
@@ -358,17 +390,26 @@ class LaneKeepingMPC:
         self._build(lateral_model(row=self._linear_row, lag=o.lag))
         self.observer: DisturbanceObserver | None = None
         if o.disturbance == "observer":
+            gain = o.observer_gain
+            if gain == "auto":
+                gain = "time_varying" if o.model == "successive" else "steady"
+            self._observer_dm = lateral_model(row=self._linear_row).discretize(self.dt)
             self.observer = DisturbanceObserver(
-                lateral_model(row=self._linear_row).discretize(self.dt),
+                self._observer_dm,
                 o.observer_sensors,
                 o.observer_force_rate,
                 o.observer_moment_rate,
                 o.observer_noise,
+                gain=gain,
             )
         self.solver = _Solver(o.solver, self.horizon + 2, self._qp.A.shape[0], o.solver_options)
         self.solver.set_matrices(self._qp.H, self._qp.A)
         self._times: list[float] = []
-        self._stats = {"solves": 0, "failures": 0, "fallbacks": 0, "relinearizations": 0}
+        self._stats = {
+            "solves": 0, "shortcuts": 0, "failures": 0, "fallbacks": 0, "relinearizations": 0,
+        }  # fmt: skip
+        self._preview_key: bytes | None = None
+        self._s_all: np.ndarray | None = None
         self.last_status = ""
         self.reset()
 
@@ -378,6 +419,7 @@ class LaneKeepingMPC:
         self._dm = model.discretize(self.dt_mpc)
         self._dmc = model.discretize(self.dt)
         self._qp = self._qp_matrices(self._dm, self._dmc)
+        self._delay_map(self._dmc)
         if getattr(self, "solver", None) is not None:
             self.solver.set_matrices(self._qp.H, self._qp.A)
 
@@ -482,7 +524,44 @@ class LaneKeepingMPC:
         a0 = np.concatenate([Xc[:, LTSW], Tc, Tc])
         lim = np.full(N, self.max_angle)
         reach = self.max_rate * np.abs(A[:, :N]).sum(axis=1)
-        return _QP(H, Gx, Gw, g0, A, Ax, Aw, a0, lim, N, reach)
+        chol = cho_factor(H[:N, :N])
+        Kx, Kw, k0 = (-cho_solve(chol, G[:N]) for G in (Gx, Gw, g0))
+        Au = A[:, :N]
+
+        def reduced(Mx: np.ndarray, Mw: np.ndarray) -> np.ndarray:  # W -> [F_y, M_z, kappa_k]
+            return np.hstack([Mx, Mw[:, 0::3].sum(axis=1, keepdims=True),
+                              Mw[:, 1::3].sum(axis=1, keepdims=True), Mw[:, 2::3]])  # fmt: skip
+
+        Ms = np.vstack([reduced(Ax, Aw), reduced(Kx, Kw), Au @ reduced(Kx, Kw)])
+        ms = np.concatenate([a0, k0, Au @ k0])
+        nt = N + 1
+        inf = np.full(nt, np.inf)
+        lo = np.concatenate([-lim, -inf, np.full(nt, -self.torque_limit)])
+        hi = np.concatenate([lim, np.full(nt, self.torque_limit), inf])
+        relax_lo = np.concatenate([reach[:N], inf, inf])
+        relax_hi = np.concatenate([-reach[:N], -inf, -inf])
+        return _QP(
+            H, Gx, Gw, g0, A, Ax, Aw, a0, lim, N, reach, Ms, ms, reduced(Gx, Gw),
+            lo, hi, relax_lo, relax_hi,
+        )  # fmt: skip
+
+    def _delay_map(self, dmc: DiscreteModel) -> None:
+        """The state after the committed commands as one affine map: x_d = Phi x + Gu c +
+        Gd d + Gk k_delay + gc (c: the delay buffer, d: [F_y, M_z], k_delay: curvature)."""
+        nd, n = self.n_delay, dmc.Ad.shape[0]
+        powers = [np.eye(n)]
+        for _ in range(nd):
+            powers.append(dmc.Ad @ powers[-1])
+        # command i (0 = oldest) is followed by nd - 1 - i more steps
+        self._dl_phi = powers[nd]
+        self._dl_u, self._dl_k = np.zeros((n, nd)), np.zeros((n, nd))
+        for i in range(nd):
+            self._dl_u[:, i] = powers[nd - 1 - i] @ dmc.Bd[:, 0]
+            self._dl_k[:, i] = powers[nd - 1 - i] @ dmc.Ed[:, 2]
+        acc = sum((powers[i] for i in range(nd)), np.zeros((n, n)))
+        # one product: x_d = [Phi Gu Gk Gd gc] [x; c; k_delay; d; 1]
+        self._dl = np.hstack([self._dl_phi, self._dl_u, self._dl_k, acc @ dmc.Ed[:, :2],
+                              (acc @ dmc.cd)[:, None]])  # fmt: skip
 
     def _terminal_factor(self, dm: DiscreteModel, Ct, Dt) -> np.ndarray:
         """L with L'L = P, the Riccati cost-to-go of the stage cost (per MPC step)."""
@@ -524,7 +603,7 @@ class LaneKeepingMPC:
         if self.options.model == "successive":
             self._build(lateral_model(row=self._linear_row, lag=self.options.lag))
         if self.observer is not None:
-            self.observer.set_model(lateral_model(row=self._linear_row).discretize(self.dt))
+            self.observer.set_model(self._observer_dm)
             self.observer.reset(state)
             self._observer_started = state is not None
 
@@ -535,7 +614,9 @@ class LaneKeepingMPC:
 
     @property
     def stats(self) -> dict[str, float]:
-        """solves, failures, fallbacks, relinearizations and QP solve-time percentiles (ms)."""
+        """solves (QPs answered), shortcuts (of them, by the unconstrained minimiser without
+        the solver), failures, fallbacks, relinearizations and QP solve-time percentiles (ms,
+        shortcut or solver)."""
         t = np.asarray(self._times) * 1e3
         out: dict[str, float] = dict(self._stats)
         for name, q in (("median", 50), ("p90", 90), ("p99", 99)):
@@ -559,22 +640,44 @@ class LaneKeepingMPC:
         return s_delay, s_mpc
 
     def _sample_preview(self, preview: Preview) -> tuple[np.ndarray, np.ndarray, float]:
-        s_delay, s_mpc = self.preview_points()
-        s_all = np.concatenate([[0.0], s_delay, s_mpc])
-        if self.options.preview_distance is not None:
-            s_all = np.minimum(s_all, self.options.preview_distance)
+        s_all = self._s_all
+        if s_all is None:  # fixed by the speed and the steps: computed once
+            s_delay, s_mpc = self.preview_points()
+            s_all = np.concatenate([[0.0], s_delay, s_mpc])
+            if self.options.preview_distance is not None:
+                s_all = np.minimum(s_all, self.options.preview_distance)
+            self._s_all = s_all
         if callable(preview):
             k = np.asarray(preview(s_all), dtype=float).reshape(-1)
         elif isinstance(preview, tuple):
             dist, curv = (np.asarray(a, dtype=float).reshape(-1) for a in preview)
             if dist.shape != curv.shape or dist.size == 0:
                 raise ValueError("preview (distances, curvature) must be equal, non-empty arrays")
-            k = np.interp(s_all, dist, curv)  # held beyond the last preview point
+            key = dist.tobytes()
+            if key != self._preview_key:
+                self._interp_weights(dist, s_all)
+                self._preview_key = key
+            j0, j1, den, dx = self._interp
+            k = (curv[j1] - curv[j0]) / den * dx + curv[j0]  # np.interp, held at the ends
         else:
             k = np.full(s_all.shape, float(preview))
         if k.shape != s_all.shape:
             raise ValueError(f"preview curvature must give {s_all.size} values, got {k.shape}")
         return k[1 : 1 + self.n_delay], k[1 + self.n_delay :], float(k[0])
+
+    def _interp_weights(self, dist: np.ndarray, s: np.ndarray) -> None:
+        """Indices and weights with which ``(c[j1] - c[j0]) / den * dx + c[j0]`` equals
+        ``np.interp(s, dist, c)`` bit for bit (its formula; exact nodes and points beyond
+        the ends take the node value) for any curvature c on these distances."""
+        if np.any(np.diff(dist) <= 0):
+            raise ValueError(f"preview distances must increase strictly, got {dist.tolist()}")
+        j = np.clip(np.searchsorted(dist, s, side="right") - 1, 0, dist.size - 1)
+        inner = (s > dist[0]) & (s < dist[-1]) & (dist[j] != s)
+        j0 = np.where(s >= dist[-1], dist.size - 1, j)
+        j1 = np.where(inner, np.minimum(j + 1, dist.size - 1), j0)
+        den = np.where(inner, dist[j1] - dist[j0], 1.0)
+        dx = np.where(inner, s - dist[j0], 0.0)
+        self._interp = (j0, j1, den, dx)
 
     # -- the controller ------------------------------------------------------------------------
     def solve(
@@ -593,7 +696,8 @@ class LaneKeepingMPC:
         values after the last step) or zero.
         """
         o = self.options
-        x = lateral_state(state)
+        s = np.asarray(state, dtype=float)
+        x = s[_LATERAL] if s.shape == (pl.N_X,) else lateral_state(s)
         k_delay, k_mpc, k_now = self._sample_preview(preview)
         # disturbance
         if self.observer is not None:
@@ -619,12 +723,10 @@ class LaneKeepingMPC:
         x[LPSI] = _dead_zone(x[LPSI], o.threshold_heading)
         if o.lag > 0:
             x = np.append(x, self._lag_state)
-        # delay: predict over the commands already committed
-        for i, c in enumerate(self._buffer):
-            x = self._dmc.step(x, c, np.array([d[0], d[1], k_delay[i]]))
-        W = np.empty((self.horizon, 3))
-        W[:, 0], W[:, 1], W[:, 2] = d[0], d[1], k_mpc
-        command = self._solve_qp(x, W.ravel())
+        # delay: predict over the commands already committed (one affine map)
+        if self.n_delay:
+            x = self._dl @ np.concatenate([x, self._buffer, k_delay, d, _ONE])
+        command = self._solve_qp(x, d, k_mpc)
         if self.n_delay:
             self._buffer.append(command)
             command = self._buffer.popleft()
@@ -639,7 +741,7 @@ class LaneKeepingMPC:
             self._lag_state = al * a0 + (1.0 - al) * command
         else:
             applied = command
-        applied = float(np.clip(applied, -self.max_rate, self.max_rate))
+        applied = min(max(float(applied), -self.max_rate), self.max_rate)
         self._applied = applied
         return applied
 
@@ -661,30 +763,38 @@ class LaneKeepingMPC:
             self.observer.set_model(base.discretize(self.dt))
         self._stats["relinearizations"] += 1
 
-    def _solve_qp(self, x0: np.ndarray, W: np.ndarray) -> float:
+    def _solve_qp(self, x0: np.ndarray, d: np.ndarray, k_mpc: np.ndarray) -> float:
+        """Plan for the initial state ``x0`` (after the delay), the disturbance ``d`` held
+        over the horizon and the curvature ``k_mpc`` per MPC step; returns the rate to
+        apply now (the plan's first, or the fallback)."""
         qp, N, sv = self._qp, self.horizon, self.solver
-        self._last_x, self._last_W = x0, W  # the QP's initial state and known inputs
-        na, tl = qp.n_angle, self.torque_limit
-        g = qp.Gx @ x0 + qp.Gw @ W + qp.g0
-        off = qp.Ax @ x0 + qp.Aw @ W + qp.a0
-        # angle rows (hard); a limit already out of reach is relaxed to the nearest reachable
-        r = qp.reach[:na]
-        sv.lba[:na] = np.minimum(-qp.lim - off[:na], r)
-        sv.uba[:na] = np.maximum(qp.lim - off[:na], -r)
-        # torque rows (soft): T - s <= lim, T + s >= -lim
-        nt = N + 1
-        sv.lba[na : na + nt] = -np.inf
-        sv.uba[na : na + nt] = tl - off[na : na + nt]
-        sv.lba[na + nt :] = -tl - off[na + nt :]
-        sv.uba[na + nt :] = np.inf
+        t0 = time.perf_counter()
+        v = np.concatenate([x0, d, k_mpc])
+        self._last_v = v  # the QP's initial state and known inputs (see last_qp_inputs)
+        m = sv.m
+        # offsets of the constraint rows, the unconstrained minimiser, its row values
+        ouA = qp.Ms @ v + qp.ms
+        off, u_free = ouA[:m], ouA[m : m + N]
+        # angle rows hard, a limit already out of reach relaxed to the nearest reachable;
+        # torque rows soft (T - s <= lim, T + s >= -lim): lba = min(lo - off, relax_lo)
+        np.minimum(np.subtract(qp.lo, off, out=sv.lba), qp.relax_lo, out=sv.lba)
+        np.maximum(np.subtract(qp.hi, off, out=sv.uba), qp.relax_hi, out=sv.uba)
+        self._stats["solves"] += 1
+        if self.options.qp_shortcut and self._feasible(u_free, ouA[m + N :]):
+            sv.x[:N], sv.x[N:] = u_free, 0.0
+            self._times.append(time.perf_counter() - t0)
+            self._stats["shortcuts"] += 1
+            self._plan = u_free.copy()
+            self._plan_age = 0
+            self._have_plan = True
+            return float(self._plan[0])
+        g = qp.Mg @ v + qp.g0
         sv.g[:] = g
         sv.lbx[:N], sv.ubx[:N] = -self.max_rate, self.max_rate
         sv.lbx[N:], sv.ubx[N:] = 0.0, np.inf
         # warm start: the previous plan shifted by the time elapsed since it was computed
         sv.x0[:N] = self._shifted_plan(self._plan_age + 1)
         sv.x0[N:] = 0.0
-        self._stats["solves"] += 1
-        t0 = time.perf_counter()
         ok = False
         try:
             if not (np.isfinite(g).all() and np.isfinite(off).all()):
@@ -706,6 +816,25 @@ class LaneKeepingMPC:
         if self.options.solver == "qpoases" and not self.last_status.startswith("Floating"):
             sv.rebuild()  # a failed active-set hot start is not reused
         return self.fallback_command(self._plan_age)
+
+    def _feasible(self, u: np.ndarray, au: np.ndarray) -> bool:
+        """Whether the unconstrained minimiser ``u`` (slacks 0; ``au`` its constraint row
+        values) meets the rate box and every row: then it is the QP's optimum (strictly
+        convex; the slacks' multipliers are their positive linear weights). NaN fails."""
+        sv, rate = self.solver, self.max_rate
+        if not (-rate <= u.min() and u.max() <= rate):
+            return False
+        return bool((au >= sv.lba).all() and (au <= sv.uba).all())
+
+    @property
+    def last_qp_inputs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(x0, W) of the last QP: the initial state after the delay and the known inputs
+        W = [F_y, M_z, kappa] per MPC step, flattened (3 N,)."""
+        n, N = self._dm.Ad.shape[0], self.horizon
+        v = self._last_v
+        W = np.empty((N, 3))
+        W[:, 0], W[:, 1], W[:, 2] = v[n], v[n + 1], v[n + 2 :]
+        return v[:n].copy(), W.ravel()
 
     def fallback_command(self, age: int) -> float:
         """The last plan's rate for ``age`` control steps after it was computed (0 beyond
@@ -913,16 +1042,27 @@ class MPCDriver:
             self._key = key
             self._row = pl.pack_parameters(params, float(info["speed"]), "angle")
         self._has_outputs = "outputs" in info
+        if self.mpc.observer is not None:  # where each sensor is read: state or outputs
+            sensors = self.mpc.observer.sensors
+            pos_s = [i for i, n in enumerate(sensors) if n in STATE_SENSORS]
+            pos_o = [i for i, n in enumerate(sensors) if n not in STATE_SENSORS]
+            self._z_pos_s, self._z_pos_o = np.array(pos_s, int), np.array(pos_o, int)
+            self._z_idx_s = np.array([pl.STATES.index(sensors[i]) for i in pos_s], int)
+            self._z_idx_o = np.array([pl.OUTPUTS.index(sensors[i]) for i in pos_o], int)
         self.mpc.reset(info.get("state"), seed)
 
-    def _measurement(self, state: np.ndarray, info: dict[str, Any]) -> dict[str, float]:
-        sensors = self.mpc.observer.sensors
+    def _measurement(self, state: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        """The observer's sensors (its ``sensors`` order) from the state and the plant
+        outputs (computed from the state and the applied rate where info has none)."""
         outputs = info.get("outputs")
         if outputs is None:
             u = np.zeros((1, pl.N_U))
             u[0, pl.U_STEER] = self.mpc._applied
             outputs = pl.evaluate(np.asarray(state, float)[None], u, self._row)[1][0]
-        return sensor_measurements(state, outputs, sensors)
+        z = np.empty(len(self.mpc.observer.sensors))
+        z[self._z_pos_s] = state[self._z_idx_s]
+        z[self._z_pos_o] = np.asarray(outputs, dtype=float)[self._z_idx_o]
+        return z
 
     def act(self, observation: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         if self.mpc is None:
@@ -937,7 +1077,7 @@ class MPCDriver:
             disturbance = np.asarray(info["aero_loads"], dtype=float)[:2]
         meas = self._measurement(state, info) if self.mpc.observer is not None else None
         rate = self.mpc.solve(state, preview, disturbance, meas)
-        return np.array([np.clip(rate / self._scale, -1.0, 1.0)], dtype=np.float32)
+        return np.array([min(max(rate / self._scale, -1.0), 1.0)], dtype=np.float32)
 
     @property
     def stats(self) -> dict[str, float]:

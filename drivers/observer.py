@@ -9,16 +9,20 @@ random-walk states, the aero side force F_y (N) and yaw moment M_z (N m) at the 
 with u the applied steering-wheel rate. The measurements z are what an onboard sensor set
 gives: yaw rate, lateral acceleration, lateral offset and heading (camera), steering-wheel
 angle and torque. The outputs (a_y, torque) are those of the plant after a step, i.e. with the
-input held during that step. The filter is a standard (time-varying) Kalman filter that starts
-from the steady-state covariance of the discrete algebraic Riccati equation, so with the fixed
-linear model it runs at the steady-state gain from the first step, and with a successively
-re-linearised model it follows the changing matrices. Anything the linear model misses (tyre
-nonlinearity, the EPS deadband, friction) is lumped into the disturbance estimate, which is what
-an offset-free MPC wants.
+input held during that step. The gain is the steady-state Kalman gain of the discrete algebraic
+Riccati equation (``gain='steady'``, the default: one DARE per model, then a single affine
+update per step, x+ = F x + G [u, kappa, 1] + K z), or a standard time-varying Kalman filter
+(``gain='time_varying'``) that starts from the steady-state covariance: with a fixed model the
+two agree to rounding (the recursion stays at its fixed point); with a successively
+re-linearised model the time-varying filter follows the changing matrices, and the steady
+one re-solves the DARE whenever :meth:`DisturbanceObserver.set_model` changes them. Anything
+the linear model misses (tyre nonlinearity, the EPS deadband, friction) is lumped into the
+disturbance estimate, which is what an offset-free MPC wants.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -80,7 +84,11 @@ class DisturbanceObserver:
         moment_rate: float = 400.0,
         noise: Mapping[str, float] | None = None,
         state_noise: float = 1e-3,
+        gain: str = "steady",
     ) -> None:
+        if gain not in ("steady", "time_varying"):
+            raise ValueError(f"observer gain must be 'steady' or 'time_varying', got {gain!r}")
+        self.gain = gain
         model = dm.model
         if model.lag > 0:
             raise ValueError("the observer model takes the applied rate: build it without lag")
@@ -100,6 +108,13 @@ class DisturbanceObserver:
         q = np.concatenate([np.full(n, state_noise), [force_rate, moment_rate]]) ** 2 * self.dt
         self._Q = np.diag(q)
         self._R = np.diag([noise[s] ** 2 for s in self.sensors])
+        self._steady()
+        self.covariance = self._P0.copy()
+        self.x = np.zeros(n + 2)
+
+    def _steady(self) -> None:
+        """Steady-state gain and covariance of the current matrices, and the one-step affine
+        update of the steady filter."""
         A, C = self._A, self._C
         try:
             P = solve_discrete_are(A.T, C.T, self._Q, self._R)  # a priori, steady state
@@ -108,10 +123,19 @@ class DisturbanceObserver:
                 f"disturbance observer: sensors {list(self.sensors)} do not make the side "
                 f"force and yaw moment observable ({e})"
             ) from None
-        self.steady_gain = P @ C.T @ np.linalg.inv(C @ P @ C.T + self._R)
-        self._P0 = P - self.steady_gain @ C @ P  # a posteriori, steady state
-        self.covariance = self._P0.copy()
-        self.x = np.zeros(n + 2)
+        K = P @ C.T @ np.linalg.inv(C @ P @ C.T + self._R)
+        self.steady_gain = K
+        self._P0 = P - K @ C @ P  # a posteriori, steady state
+        self._gain_for = (A.copy(), C.copy())
+        self._affine()
+
+    def _affine(self) -> None:
+        """The steady filter as one affine step: x+ = F x + G [u, kappa, 1] + K z."""
+        K = self.steady_gain
+        IKC = np.eye(self._A.shape[0]) - K @ self._C
+        G = [IKC @ self._Bu - K @ self._Du, IKC @ self._Bk - K @ self._Dk,
+             IKC @ self._c - K @ self._c0]  # fmt: skip
+        self._FGK = np.column_stack([IKC @ self._A, *G, K])  # acts on [x; u; kappa; 1; z]
 
     def _matrices(self, dm: DiscreteModel) -> None:
         model = dm.model
@@ -147,11 +171,18 @@ class DisturbanceObserver:
         self.covariance = self._P0.copy()
 
     def set_model(self, dm: DiscreteModel) -> None:
-        """Swap the model (successive linearisation at the control step); the covariance
-        recursion carries on with the new matrices."""
+        """Swap the model (successive linearisation at the control step); the time-varying
+        filter's covariance recursion carries on with the new matrices, the steady filter
+        re-solves its DARE if the dynamics (A, C) changed."""
         if dm.model.lag > 0 or abs(dm.dt - self.dt) > 1e-12:
             raise ValueError("the observer model must be lag-free and at the observer's dt")
         self._matrices(dm)
+        if self.gain == "steady":
+            A0, C0 = self._gain_for
+            if not (np.array_equal(A0, self._A) and np.array_equal(C0, self._C)):
+                self._steady()  # only when the matrices changed: a DARE per model
+            else:  # the same dynamics: the offsets may still differ
+                self._affine()
 
     def update(
         self, measurement: Mapping[str, float] | np.ndarray, u: float, kappa: float = 0.0
@@ -171,6 +202,12 @@ class DisturbanceObserver:
             if z.shape[0] != len(self.sensors):
                 raise ValueError(f"measurement must have {len(self.sensors)} entries, got {z}")
         A, C = self._A, self._C
+        if self.gain == "steady":
+            if math.isfinite(z.sum()):  # (a NaN or inf anywhere makes the sum non-finite)
+                self.x = self._FGK @ np.concatenate([self.x, (u, kappa, 1.0), z])
+            else:  # a lost measurement: prediction only
+                self.x = A @ self.x + self._Bu * u + self._Bk * kappa + self._c
+            return self.x[-2:].copy()
         xp = A @ self.x + self._Bu * u + self._Bk * kappa + self._c
         Pp = A @ self.covariance @ A.T + self._Q
         innov = z - (C @ xp + self._Du * u + self._Dk * kappa + self._c0)

@@ -295,7 +295,9 @@ def test_successive_linearisation_removes_the_cornering_offset(vehicle, duration
 
 
 def test_solver_failure_falls_back_to_the_shifted_plan(vehicle):
-    mpc = LaneKeepingMPC(vehicle)
+    # the solver on every step: this QP's unconstrained minimiser is feasible, so the
+    # shortcut would answer it without the (broken) solver
+    mpc = LaneKeepingMPC(vehicle, options=MPCOptions(qp_shortcut=False))
     x = np.zeros(pl.N_X)
     x[pl.Y] = 0.4
     mpc.reset(x)
