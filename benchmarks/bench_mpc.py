@@ -1,4 +1,14 @@
-"""MPC solve time, 40-step horizon, over a closed-loop run; CasADi + IPOPT on the same problem.
+"""MPC controller step and solve time, 40-step horizon; CasADi + IPOPT on the same problem.
+
+Controller step (first table): the whole ``MPCDriver.act`` (measurements, observer, preview,
+delay, QP, human-like chain) on the default campaign's env (``LaneKeepEnv``, privileged info,
+120 km/h, road class A) on its straight, and on the lane change and the oval. The env is run
+once per scenario with the default driver and its (observation, info) stream replayed, in
+alternating repeats, into the default driver (QP shortcut, steady-state Kalman gain) and the
+reference measured in the same run: qpOASES on every step with the time-varying Kalman filter
+(``MPCOptions(qp_shortcut=False, observer_gain='time_varying')``). Printed: median and p99
+us per step over all repeats, the ratio reference / default, the share of QPs the shortcut
+answered; target (issue 16) median <= 100 us, p99 <= 300 us on the straight.
 
 A closed loop (the real plant: Magic Formula tyres, RK4; 120 km/h; S-bends; random aero side
 force and yaw moment; 0.3 m initial offset) runs the default lane-keeping MPC (linear model,
@@ -15,6 +25,8 @@ BLAS is pinned to one thread: small matrix-vector products gain nothing from thr
 second thread on a loaded 2-core machine only adds latency outliers.
 
 Run: python benchmarks/bench_mpc.py [--steps 1500] [--ipopt-every 5] [--no-successive]
+     [--no-solvers] [--act-steps 1500] [--repeats 5] [--no-record]
+Records section ``mpc`` of benchmarks/results/performance.json (benchmarks/_results.py).
 """
 
 from __future__ import annotations
@@ -29,8 +41,16 @@ import time  # noqa: E402
 
 import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
+from _results import record  # noqa: E402
 
-from aerohandling.drivers.mpc import SOLVERS, LaneKeepingMPC, MPCOptions, _quiet_stdout, _Solver  # noqa: E402
+from aerohandling.drivers.mpc import (  # noqa: E402
+    SOLVERS,
+    LaneKeepingMPC,
+    MPCDriver,
+    MPCOptions,
+    _quiet_stdout,
+    _Solver,
+)
 from aerohandling.drivers.observer import sensor_measurements  # noqa: E402
 from aerohandling.drivers.prediction import LPSI, LR, LTSW, LY  # noqa: E402
 from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle  # noqa: E402
@@ -82,6 +102,88 @@ def closed_loop(vehicle, options: MPCOptions, steps: int, seed: int = 1, record:
         dist += plant.speed * DT
         ys.append(plant.x[0, pl.Y])
     return mpc, t_call, qps, np.asarray(ys)
+
+
+REFERENCE = {"qp_shortcut": False, "observer_gain": "time_varying"}
+ACT_CASES = [  # (label, scenario, profile)
+    ("straight", "straight", None),
+    ("straight, human_like", "straight", "human_like"),
+    ("lane_change", "lane_change", None),
+    ("oval", "oval", None),
+]
+
+
+def _driver(profile: str | None, reference: bool) -> MPCDriver:
+    extra = REFERENCE if reference else {}
+    if profile is None:
+        return MPCDriver(options=MPCOptions(**extra))
+    return MPCDriver.from_profile(profile, **extra)
+
+
+def act_stream(scenario: str, profile: str | None, steps: int) -> list[tuple]:
+    """(observation, info) of a closed-loop run of the default driver in the campaign env."""
+    from aerohandling.envs.lane_keep import LaneKeepEnv
+
+    env = LaneKeepEnv(privileged_info=True, speed_kmh=120.0, road_class="A", scenario=scenario)
+    obs, info = env.reset(seed=0)
+    drv = _driver(profile, False)
+    drv.reset(info, seed=0)
+    out = [(obs, info)]
+    for _ in range(steps):
+        obs, _, term, _, info = env.step(drv.act(obs, info))
+        out.append((obs, info))
+        if term:
+            break
+    return out
+
+
+def time_acts(stream: list[tuple], profile: str | None, reference: bool) -> tuple:
+    """us per act over the stream (first 50 steps left out) and the shortcut share."""
+    drv = _driver(profile, reference)
+    drv.reset(stream[0][1], seed=0)
+    t = np.empty(len(stream) - 1)
+    for k, (obs, info) in enumerate(stream[:-1]):
+        t0 = time.perf_counter()
+        drv.act(obs, info)
+        t[k] = time.perf_counter() - t0
+    st = drv.mpc._stats
+    return t[50:] * 1e6, st["shortcuts"] / max(st["solves"], 1)
+
+
+def controller_steps(steps: int, repeats: int) -> dict:
+    """The controller-step table: default vs reference, interleaved repeats."""
+    print(f"MPCDriver.act, whole controller step (campaign env: privileged, 120 km/h, road A; "
+          f"{steps} steps x {repeats} repeats, interleaved with the reference)")  # fmt: skip
+    print(f"{'case':<24}{'median us':>10}{'p99 us':>9}{'ref median':>11}{'ref p99':>9}"
+          f"{'ratio':>7}{'shortcut':>9}")  # fmt: skip
+    out = {}
+    for label, scenario, profile in ACT_CASES:
+        stream = act_stream(scenario, profile, steps)
+        time_acts(stream[:100], profile, False)  # warm up both
+        time_acts(stream[:100], profile, True)
+        fast, ref, share = [], [], 0.0
+        for _ in range(repeats):
+            t, share = time_acts(stream, profile, False)
+            fast.append(t)
+            ref.append(time_acts(stream, profile, True)[0])
+        f, r = np.concatenate(fast), np.concatenate(ref)
+        row = {
+            "median_us": float(np.median(f)), "p99_us": float(np.percentile(f, 99)),
+            "reference_median_us": float(np.median(r)),
+            "reference_p99_us": float(np.percentile(r, 99)),
+            "ratio_reference_over_default": float(np.median(r) / np.median(f)),
+            "shortcut_share": float(share), "steps": len(stream) - 1,
+        }  # fmt: skip
+        out[label] = row
+        print(f"{label:<24}{row['median_us']:>10.1f}{row['p99_us']:>9.1f}"
+              f"{row['reference_median_us']:>11.1f}{row['reference_p99_us']:>9.1f}"
+              f"{row['ratio_reference_over_default']:>6.1f}x{share:>9.0%}")  # fmt: skip
+    s = out["straight"]
+    ok = s["median_us"] <= 100 and s["p99_us"] <= 300
+    print(f"target on the straight, median <= 100 us and p99 <= 300 us: "
+          f"{'met' if ok else 'NOT met'} (load average {os.getloadavg()[0]:.2f})")  # fmt: skip
+    print("(reference: qpOASES every step, time-varying Kalman filter; the same code otherwise)")
+    return out
 
 
 def conic_alternatives(mpc: LaneKeepingMPC, qps: list[dict]) -> list[tuple]:
@@ -242,9 +344,20 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=1500, help="closed-loop steps (>= 1000)")
     ap.add_argument("--ipopt-every", type=int, default=5, help="IPOPT on every k-th QP")
     ap.add_argument("--no-successive", action="store_true", help="skip the nonlinear variant")
+    ap.add_argument("--no-solvers", action="store_true", help="controller step table only")
+    ap.add_argument("--act-steps", type=int, default=1500, help="steps per controller case")
+    ap.add_argument("--repeats", type=int, default=5, help="interleaved repeats per case")
+    ap.add_argument("--no-record", action="store_true", help="do not write the JSON section")
     args = ap.parse_args(argv)
+    load_start = os.getloadavg()
+    figures: dict = {"controller_step": controller_steps(args.act_steps, args.repeats)}
+    if args.no_solvers:
+        if not args.no_record:
+            print(f"recorded section 'mpc' in {record('mpc', figures, load_start)}")
+        return 0
     vehicle = load_vehicle()
-    opts = MPCOptions()
+    # the QP comparison below: the solver on every step (every QP recorded and re-solved)
+    opts = MPCOptions(qp_shortcut=False)
     closed_loop(vehicle, opts, 50)  # compile/warm up
     mpc, t_call, qps, ys = closed_loop(vehicle, opts, args.steps, record=True)
     st = mpc.stats
@@ -274,6 +387,8 @@ def main(argv=None) -> int:
           f"condensed QP {ipc / qp_med:.0f}x")  # fmt: skip
     ok = qp_med <= 0.5 and qp_p99 <= 2.0
     print(f"target median <= 0.5 ms, p99 <= 2 ms: {'met' if ok else 'NOT met'}")
+    figures["qp_solve_ms"] = {"qpoases_median": qp_med, "qpoases_p99": qp_p99,
+                              "ipopt_sparse_median": ip, "ipopt_condensed_median": ipc}  # fmt: skip
     if not args.no_successive:
         sl, t_sl, _, ys = closed_loop(vehicle, MPCOptions(model="successive"), 500)
         s2 = sl.stats
@@ -283,6 +398,8 @@ def main(argv=None) -> int:
             f"{s2['solve_time_median_ms']:.3f} ms, p99 {s2['solve_time_p99_ms']:.3f} ms; whole "
             f"solve() with re-linearisation and condensing {m:.2f} / {p:.2f} ms"
         )
+    if not args.no_record:
+        print(f"recorded section 'mpc' in {record('mpc', figures, load_start)}")
     return 0
 
 

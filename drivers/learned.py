@@ -100,10 +100,15 @@ def _mlp_actions(obs, p32, p64, ints, out):
     observation (-1: none). Each row is computed on its own in a fixed order (no BLAS), so
     row i does not depend on N or on the other rows: a batch equals single calls bit for bit.
 
+    Like the torch network, every stored value (scaled observation, pre-activation,
+    activation) is a float32; each dot product is accumulated in float64 in input order
+    and then rounded once, so the kernel is within torch's own float32 rounding of SB3's
+    result.
+
     ``p32`` (2, n_obs): observation offset and 1/scale (float32, as the torch scaler);
-    ``p64``: per layer the weights (out, in) row-major then the biases, then [low, high] of
-    the action space; ``ints``: [symlog, n_layers, squash, width_0 .. width_L,
-    activation_1 .. activation_L]."""
+    ``p64``: per layer the weights transposed (in, out) row-major then the biases, then
+    [low, high] of the action space; ``ints``: [symlog, n_layers, squash, width_0 ..
+    width_L, activation_1 .. activation_L]."""
     n, n_obs = obs.shape
     symlog, n_layers, squash = ints[0], ints[1], ints[2]
     widths = ints[3 : 4 + n_layers]
@@ -125,29 +130,45 @@ def _mlp_actions(obs, p32, p64, ints, out):
             x = (v - p32[0, k]) * p32[1, k]  # float32, as ObservationScaler
             xd = np.float64(x)
             if symlog:
-                xd = math.copysign(math.log1p(abs(xd)), xd)
+                xd = np.float64(np.float32(math.copysign(math.log1p(abs(xd)), xd)))
             a[k] = xd
         pos = 0
         for layer in range(n_layers):
             n_in, n_out = widths[layer], widths[layer + 1]
             bias = pos + n_in * n_out
-            for j in range(n_out):
-                s = p64[bias + j]
-                row = pos + j * n_in
+            # b[j] = bias[j] + sum_k W[j, k] a[k], k ascending for every j; four units at a
+            # time in independent accumulators (no sum is reordered: bitwise the plain loop)
+            j = 0
+            while j + 4 <= n_out:
+                s0, s1 = p64[bias + j], p64[bias + j + 1]
+                s2, s3 = p64[bias + j + 2], p64[bias + j + 3]
                 for k in range(n_in):
-                    s += p64[row + k] * a[k]
-                code = acts[layer]
-                if code == 1:
-                    s = math.tanh(s)
-                elif code == 2:
-                    s = max(s, 0.0)
-                b[j] = s
-            pos = bias + n_out
+                    ak = a[k]
+                    r = pos + k * n_out + j
+                    s0 += p64[r] * ak
+                    s1 += p64[r + 1] * ak
+                    s2 += p64[r + 2] * ak
+                    s3 += p64[r + 3] * ak
+                b[j], b[j + 1], b[j + 2], b[j + 3] = s0, s1, s2, s3
+                j += 4
+            while j < n_out:
+                s0 = p64[bias + j]
+                for k in range(n_in):
+                    s0 += p64[pos + k * n_out + j] * a[k]
+                b[j] = s0
+                j += 1
+            code = acts[layer]
             for j in range(n_out):
-                a[j] = b[j]
+                z = np.float64(np.float32(b[j]))
+                if code == 1:
+                    z = np.float64(np.float32(math.tanh(z)))
+                elif code == 2:
+                    z = max(z, 0.0)
+                a[j] = z
+            pos = bias + n_out
         u = a[0]
         if squash:  # tanh-squashed Gaussian: mode tanh(mean), unscaled to the action space
-            u = low + 0.5 * (math.tanh(u) + 1.0) * (high - low)
+            u = low + 0.5 * (np.float64(np.float32(math.tanh(u))) + 1.0) * (high - low)
         else:  # SB3's predict clips to the action space
             u = min(max(u, low), high)
         out[i] = np.float32(min(max(u, -1.0), 1.0))
@@ -219,7 +240,8 @@ class PolicyNet:
             raise ValueError("layer widths")
         parts = []
         for lin, _ in layers:
-            parts.append(lin.weight.detach().cpu().numpy().astype(np.float64).ravel())
+            # transposed (in, out): the kernel's inner loop runs over the output units
+            parts.append(lin.weight.detach().cpu().numpy().astype(np.float64).T.ravel())
             parts.append(lin.bias.detach().cpu().numpy().astype(np.float64))
         space = policy.action_space
         parts.append(np.array([float(space.low[0]), float(space.high[0])]))

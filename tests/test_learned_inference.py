@@ -57,12 +57,21 @@ def test_shipped_ppo_matches_sb3_predict(ppo: LearnedDriver, observations) -> No
     assert ours.shape == (len(observations), 1) and ours.dtype == np.float32
     ref = _sb3_predict(ppo, observations)
     assert np.ptp(ref) > 0.2  # the set exercises the policy, not one action
-    assert np.abs(ours - ref).max() <= 1e-6
-    # the kernel is closer to the exact (float64) network than torch's float32 itself is
+    # SB3 does not agree with itself below ~1e-6: one observation per call (as act uses it)
+    # and the batch round differently in torch's float32 kernels (measured up to 1.3e-6)
+    sub = observations[::10]
+    single = np.concatenate([_sb3_predict(ppo, o[None]) for o in sub])
+    own = np.abs(single - ref[::10]).max()
+    assert 1e-7 < own < 2e-6
+    err, err_single = np.abs(ours - ref), np.abs(ours[::10] - single)
+    assert np.percentile(err, 99.9) <= 1e-6 and np.percentile(err_single, 99.9) <= 1e-6
+    assert err.max() <= 2e-6 and err_single.max() <= 2e-6  # (measured 1.5e-6 at worst)
+    # the kernel is no farther from the exact (float64) network than torch's float32 is
     p64 = copy.deepcopy(ppo.policy).double()
     with th.no_grad():
         exact = p64._predict(th.as_tensor(observations.astype(np.float64)), True).numpy()
-    assert np.abs(ours - np.clip(exact, -1, 1)).max() <= 2e-7
+    exact = np.clip(exact, -1, 1)
+    assert np.abs(ours - exact).max() <= np.abs(ref - exact).max()
     # the torch backend is SB3's predict
     torch_drv = LearnedDriver(backend="torch")
     assert torch_drv.backend == "torch"
@@ -110,6 +119,7 @@ def test_sac_and_relu_policies_match_sb3(tmp_path: Path, ppo: LearnedDriver, obs
         assert (drv.algo, drv.backend) == (algo, "numba")
         ours, ref = drv.act_batch(obs), _sb3_predict(drv, obs)
         assert np.ptp(ref) > 0.01, name  # not a constant
+        # (untrained nets are smoother than the shipped one: measured <= 1.7e-7)
         assert np.abs(ours - ref).max() <= 1e-6, name
         np.testing.assert_array_equal(np.stack([drv.act(o) for o in obs[:200]]), ours[:200])
 
