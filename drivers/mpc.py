@@ -650,7 +650,8 @@ class LaneKeepingMPC:
         if callable(preview):
             k = np.asarray(preview(s_all), dtype=float).reshape(-1)
         elif isinstance(preview, tuple):
-            dist, curv = (np.asarray(a, dtype=float).reshape(-1) for a in preview)
+            dist = np.asarray(preview[0], dtype=float).reshape(-1)
+            curv = np.asarray(preview[1], dtype=float).reshape(-1)
             if dist.shape != curv.shape or dist.size == 0:
                 raise ValueError("preview (distances, curvature) must be equal, non-empty arrays")
             key = dist.tobytes()
@@ -721,11 +722,12 @@ class LaneKeepingMPC:
         # perception: dead zones on what the driver sees of the lane
         x[LY] = _dead_zone(x[LY], o.threshold_lateral)
         x[LPSI] = _dead_zone(x[LPSI], o.threshold_heading)
-        if o.lag > 0:
-            x = np.append(x, self._lag_state)
         # delay: predict over the commands already committed (one affine map)
         if self.n_delay:
-            x = self._dl @ np.concatenate([x, self._buffer, k_delay, d, _ONE])
+            lag = (self._lag_state,) if o.lag > 0 else ()
+            x = self._dl @ np.concatenate([x, lag, self._buffer, k_delay, d, _ONE])
+        elif o.lag > 0:
+            x = np.append(x, self._lag_state)
         command = self._solve_qp(x, d, k_mpc)
         if self.n_delay:
             self._buffer.append(command)
