@@ -410,7 +410,8 @@ class LearnedDriver:
         )
 
     def act(self, observation: np.ndarray, info: dict[str, Any] | None = None) -> np.ndarray:
-        obs = np.asarray(observation, dtype=np.float32)
+        # contiguous float32: the kernel's one compiled signature (no copy when it already is)
+        obs = np.ascontiguousarray(observation, dtype=np.float32)
         if obs.shape != (self.n_obs,):
             raise self._shape_error(obs.shape)
         if self.net is None:
