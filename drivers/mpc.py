@@ -524,15 +524,16 @@ class LaneKeepingMPC:
         a0 = np.concatenate([Xc[:, LTSW], Tc, Tc])
         lim = np.full(N, self.max_angle)
         reach = self.max_rate * np.abs(A[:, :N]).sum(axis=1)
-        chol = cho_factor(H[:N, :N])
-        Kx, Kw, k0 = (-cho_solve(chol, G[:N]) for G in (Gx, Gw, g0))
-        Au = A[:, :N]
 
         def reduced(Mx: np.ndarray, Mw: np.ndarray) -> np.ndarray:  # W -> [F_y, M_z, kappa_k]
             return np.hstack([Mx, Mw[:, 0::3].sum(axis=1, keepdims=True),
                               Mw[:, 1::3].sum(axis=1, keepdims=True), Mw[:, 2::3]])  # fmt: skip
 
-        Ms = np.vstack([reduced(Ax, Aw), reduced(Kx, Kw), Au @ reduced(Kx, Kw)])
+        Mg = reduced(Gx, Gw)
+        chol = cho_factor(H[:N, :N])
+        K, k0 = -cho_solve(chol, Mg[:N]), -cho_solve(chol, g0[:N])
+        Au = A[:, :N]
+        Ms = np.vstack([reduced(Ax, Aw), K, Au @ K])
         ms = np.concatenate([a0, k0, Au @ k0])
         nt = N + 1
         inf = np.full(nt, np.inf)
@@ -541,8 +542,8 @@ class LaneKeepingMPC:
         relax_lo = np.concatenate([reach[:N], inf, inf])
         relax_hi = np.concatenate([-reach[:N], -inf, -inf])
         return _QP(
-            H, Gx, Gw, g0, A, Ax, Aw, a0, lim, N, reach, Ms, ms, reduced(Gx, Gw),
-            lo, hi, relax_lo, relax_hi,
+            H, Gx, Gw, g0, A, Ax, Aw, a0, lim, N, reach, Ms, ms, Mg, lo, hi, relax_lo,
+            relax_hi,
         )  # fmt: skip
 
     def _delay_map(self, dmc: DiscreteModel) -> None:
