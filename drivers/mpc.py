@@ -651,6 +651,9 @@ class LaneKeepingMPC:
         if callable(preview):
             k = np.asarray(preview(s_all), dtype=float).reshape(-1)
         elif isinstance(preview, tuple):
+            if len(preview) != 2:
+                raise ValueError("preview must be (distances, curvature), a constant or a "
+                                 f"callable; got a tuple of {len(preview)}")  # fmt: skip
             dist = np.asarray(preview[0], dtype=float).reshape(-1)
             curv = np.asarray(preview[1], dtype=float).reshape(-1)
             if dist.shape != curv.shape or dist.size == 0:
@@ -834,7 +837,9 @@ class LaneKeepingMPC:
         """(x0, W) of the last QP: the initial state after the delay and the known inputs
         W = [F_y, M_z, kappa] per MPC step, flattened (3 N,)."""
         n, N = self._dm.Ad.shape[0], self.horizon
-        v = self._last_v
+        v = getattr(self, "_last_v", None)
+        if v is None:
+            raise RuntimeError("last_qp_inputs: no QP solved yet")
         W = np.empty((N, 3))
         W[:, 0], W[:, 1], W[:, 2] = v[n], v[n + 1], v[n + 2 :]
         return v[:n].copy(), W.ravel()
