@@ -64,11 +64,13 @@ import numba
 import numpy as np
 from gymnasium import spaces
 
+from aerohandling.aero_models.fluctuation import _refill
 from aerohandling.vehicle import PlantOptions, VehiclePlant, load_vehicle
 from aerohandling.vehicle import plant as pl
 from aerohandling.vehicle.analysis import steady_cornering
 from aerohandling.vehicle.road import RoadProfile
 
+from . import fused
 from .aero_block import AeroLoads
 from .config import LaneKeepConfig, make_config
 from .info import PrivilegedInfo, PublicInfo
@@ -117,6 +119,15 @@ def _observe_reward(x, y, a, ahead, preview, speed, tol, term_tol, w, lo, hi, st
         t = (abs(yy) > term_tol) or (abs(r) > 1.5) or (abs(y[c, pl.O_BETA]) > 0.3) or not finite
         term[c] = t
         trunc[c] = (limit > 0) and (steps[c] >= limit) and not t
+
+
+try:  # infra's machine-aware rule
+    from aerohandling.core.threads import use_parallel as _use_parallel
+except ImportError:  # LEAD: drop this fallback once aerohandling.core.threads is merged
+
+    def _use_parallel(n: int) -> bool:
+        """Whether an N-car kernel should take its parallel variant (the plant's old rule)."""
+        return n >= 64 and numba.config.NUMBA_NUM_THREADS > 1
 
 
 _REAL_KINDS = "fiu"  # float, signed and unsigned int; not bool, complex, str, object
@@ -234,6 +245,143 @@ class LaneKeepCore:
         elif config.scenario == "random_steer":
             h_ay = steering_wheel_response(self.params, self.speed, random_steer_lines(), "a_y")
             self._random = RandomSteer(n, config.random_steer_ay_rms, h_ay)
+        if config.road_class is not None:  # every car's profile is redrawn at its reset
+            self.road = RoadProfile(config.road_class, np.zeros(self.n, dtype=np.int64))
+        self._action_mode = "angle_rate" if self.open_loop else config.action_mode
+        self._bind()
+
+    # -- the fused step's buffers ---------------------------------------------------------------
+    def _bind(self) -> None:
+        """Move every per-car array the step touches into the fused kernel's flat buffers
+        (see :mod:`aerohandling.envs.fused`) and point the blocks' attributes at views of them,
+        so the blocks (resets, info, observe) and the kernel share one copy."""
+        n, a = self.n, self.aero
+        wake = a.wake.bank if a.wake is not None else None
+        turb = a.turbulence.bank if a.turbulence is not None else None
+        lat, road, plant = a.lateral, self.road, self.plant
+
+        def bank_parts(b, tag):
+            if b is None:
+                return {f"{tag}x": np.zeros((0, n)), f"{tag}xn": np.zeros((0, n)),
+                        f"{tag}noise": np.zeros((n, 0, 0))}, {
+                        f"{tag}phi": np.zeros((0, 1)), f"{tag}sq": np.zeros((0, 1)),
+                        f"{tag}val": np.zeros(0), f"{tag}off": np.zeros(1)}, {
+                        f"{tag}ptr": np.zeros(2, np.int64), f"{tag}idx": np.zeros(0, np.int64),
+                        f"{tag}boff": np.zeros(0, np.int64), f"{tag}blen": np.zeros(0, np.int64),
+                        f"{tag}k": np.zeros(1, np.int64)}  # fmt: skip
+            return {f"{tag}x": b._x, f"{tag}xn": b._xn, f"{tag}noise": b._noise}, {
+                f"{tag}phi": b._phi, f"{tag}sq": b._sq, f"{tag}val": b._val,
+                f"{tag}off": b.offset}, {
+                f"{tag}ptr": b._ptr, f"{tag}idx": b._idx, f"{tag}boff": b._off,
+                f"{tag}blen": b._len, f"{tag}k": np.array([b._k], np.int64)}  # fmt: skip
+
+        ws, wc, wi = bank_parts(wake, "w")
+        ts, tc, ti = bank_parts(turb, "t")
+        state = {
+            "x": plant.x, "y": plant.y, "u": self._u, "t": self.t, "s": self.s,
+            "a": np.zeros(n), "steer": np.zeros(n), "rew": np.zeros(n), "coef": a.coefficients,
+            "loads": a.loads_cg, "wind": a.wind,
+            "lwy": lat._wy if lat is not None else np.zeros(n),
+            "lwx": lat._wx if lat is not None else np.zeros(n), **ws, **ts,
+            "rz": road._z if road is not None else np.zeros((n, 0)),
+            "rs0": road._s0 if road is not None else np.zeros(n),
+        }  # fmt: skip
+        zoh = getattr(plant, "_zoh", None)
+        if zoh is None:
+            zoh = tuple(np.zeros(sh) for sh in (
+                (pl.N_X, pl.N_X), (pl.N_X, pl.N_U), (pl.N_Y, pl.N_X), (pl.N_Y, pl.N_U), pl.N_Y
+            ))  # fmt: skip
+        lane = self.lane
+        ge, k1e, k2e = lane._lap2
+        sc = dict.fromkeys(fused.FLOAT_SCALARS, 0.0)
+        sc.update(
+            dt=self.dt, speed=self.speed, sdt=self.speed * self.dt, scale=self.scale,
+            rx=a.rx, rz=a.rz, sc0=a.scales[0], sc1=a.scales[1], sc2=a.scales[2],
+            wb=self.wheelbase, tol=self.tol, ttol=self._term_tol, lanel=lane.length,
+            dtp=plant.options.dt,
+        )  # fmt: skip
+        lag = False
+        if lat is not None:
+            k = lat.config.admittance.k.value
+            lag = k > 0
+            if lag:  # LateralAero.step's constant factor, computed as it does
+                tau = k * lat.config.body.length.value / np.asarray(lat.U, dtype=float)
+                lag_a = np.exp(-a.dt / tau)
+                sc.update(laga=float(lag_a), lag1=float(1 - lag_a))
+            sl = lat.config.slopes
+            sc.update(xref=lat.config.body.x_ref.value, uair=lat.U, sl0=sl[0], sl1=sl[1],
+                      sl2=sl[2])  # fmt: skip
+        if a.gust is not None:
+            g = a.gust
+            sc.update(gv=g.velocity, gstart=g.start, gramp=g.ramp_length, gzone=g.zone_length)
+        if road is not None:
+            sc.update(rsp=road.spacing)
+        const = {
+            "p": plant.p, "ad": zoh[0], "bd": zoh[1], "cc": zoh[2], "dd": zoh[3], "y0": zoh[4],
+            **wc, **tc, "grid": lane.grid, "kappa": lane.kappa, "k1": lane.k1, "k2": lane.k2,
+            "ge": ge, "k1e": k1e, "k2e": k2e, "prev": self.preview, "weights": self._weights,
+            "lo": self.obs_low, "hi": self.obs_high,
+            "sc": np.array([sc[k] for k in fused.FLOAT_SCALARS]),
+        }  # fmt: skip
+        ints = {"header": np.zeros(fused.N_HEADER, np.int64), "steps": self.steps, **wi, **ti}
+        F, fv, fo = fused.pack(state, fused.STATE_FIELDS, np.float64)
+        C, _, co = fused.pack(const, fused.CONST_FIELDS, np.float64)
+        int_names = ("header",) + fused.INT_FIELDS
+        I, iv, io = fused.pack(ints, int_names, np.int64)
+        scalars = {
+            "n": n, "nobs": self.n_obs, "npv": self.preview.size,
+            "wns": ws["wx"].shape[0], "wnb": ws["wnoise"].shape[1], "wmm": wc["wphi"].shape[1],
+            "wnout": wi["wptr"].size - 1, "wnblk": wi["wboff"].size,
+            "tns": ts["tx"].shape[0], "tnb": ts["tnoise"].shape[1], "tmm": tc["tphi"].shape[1],
+            "tnout": ti["tptr"].size - 1, "tnblk": ti["tboff"].size,
+            "rw": state["rz"].shape[1], "ngrid": lane.grid.size, "nge": ge.size,
+            "has_wake": wake is not None, "has_lat": lat is not None, "has_turb": turb is not None,
+            "has_gust": a.gust is not None,
+            "gust_cos": a.gust is not None and a.gust.shape == "cosine", "lag": lag,
+            "sin2b": lat is not None and lat.config.shape == "sin2b",
+            "has_road": road is not None, "curved": not lane.is_straight,
+            "periodic": lane.periodic, "open_loop": self.open_loop,
+            "zoh": plant.integrator == "zoh", "angle": plant.options.steering_mode == "angle",
+            "nsub": plant.options.substeps, "limit": self.cfg.max_episode_steps or 0,
+        }  # fmt: skip
+        I[: len(fused.STATE_FIELDS)] = fo
+        I[fused.K_P : fused.K_P + len(fused.CONST_FIELDS)] = co
+        I[fused.J_STEPS : fused.J_STEPS + len(fused.INT_FIELDS)] = io[1:]
+        I[fused.H_N : fused.N_HEADER] = [int(scalars[k]) for k in fused.INT_SCALARS]
+        self._F, self._C, self._I = F, C, I
+        plant.x, plant.y, self._u, self.t, self.s = fv["x"], fv["y"], fv["u"], fv["t"], fv["s"]
+        self._a, self._steer, self._rew = fv["a"], fv["steer"], fv["rew"]
+        a.coefficients, a.loads_cg, a.wind = fv["coef"], fv["loads"], fv["wind"]
+        if lat is not None:
+            lat._wy, lat._wx = fv["lwy"], fv["lwx"]
+        for b, tag in ((wake, "w"), (turb, "t")):
+            if b is not None:
+                b._x, b._xn, b._noise = fv[f"{tag}x"], fv[f"{tag}xn"], fv[f"{tag}noise"]
+        if road is not None:
+            road._z, road._s0 = fv["rz"], fv["rs0"]
+        self.steps = iv["steps"]
+        self._obs = np.zeros((n, self.n_obs), dtype=np.float32)
+        self._flags = np.zeros((2, n), dtype=np.bool_)
+
+    def _banks(self) -> tuple:
+        a = self.aero
+        return (a.wake.bank if a.wake is not None else None,
+                a.turbulence.bank if a.turbulence is not None else None)  # fmt: skip
+
+    def _sync_banks(self) -> None:
+        """Tell the filter banks where the kernel is in their noise blocks (their resets
+        draw the rest of the current block)."""
+        for bank, j in zip(self._banks(), (fused.J_WK, fused.J_TK), strict=True):
+            if bank is not None:
+                bank._k = int(self._I[self._I[j]])
+
+    def __getstate__(self) -> dict[str, Any]:
+        self._sync_banks()
+        return self.__dict__.copy()
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind()  # unpickled views are copies: share one buffer again
 
     # -- reset --------------------------------------------------------------------------------
     def reset_cars(self, cars: np.ndarray, seeds: np.ndarray) -> None:
@@ -241,6 +389,7 @@ class LaneKeepCore:
         seed gives the same turbulence, road and initial state for every configuration)."""
         cars = np.asarray(cars, dtype=np.int64)
         self.seeds[cars] = seeds
+        self._sync_banks()
         x0 = np.zeros((cars.size, pl.N_X))
         for j, (car, seed) in enumerate(zip(cars, seeds, strict=True)):
             # a 4th child for the random steering input: the first three are unchanged
@@ -249,9 +398,7 @@ class LaneKeepCore:
             x0[j, pl.Y] = self.cfg.initial_offset_std * rng.standard_normal()
             x0[j, pl.PSI] = self.cfg.initial_heading_std * rng.standard_normal()
             self.aero.reset_car(int(car), ss_aero)
-            if self.cfg.road_class is not None:
-                if self.road is None or self.road.n != self.n:
-                    self.road = RoadProfile(self.cfg.road_class, np.zeros(self.n, dtype=np.int64))
+            if self.road is not None:
                 self.road.reset_car(int(car), ss_road)
             if self._random is not None:
                 self._random.reset_car(int(car), ss_steer)
@@ -295,20 +442,47 @@ class LaneKeepCore:
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Advance all cars; returns (obs (N, n_obs) float32, reward, terminated, truncated)."""
-        steer, a = self.steer_input(action)
-        u = self._u
-        u[:, pl.U_STEER] = steer
-        x = self.plant.x
-        u[:, pl.U_FY : pl.U_MX + 1] = self.aero.lateral_loads(x, self.s, self.t)
-        if self.road is not None:
-            u[:, pl.U_ZF0 : pl.U_ZR0 + 1] = self.road.heights(self.s, self.wheelbase)
-        if not self.lane.is_straight:
-            u[:, pl.U_KAPPA] = self.lane.curvature(self.s)
-        self.plant.step(u)
-        self.t += self.dt
-        self.s += self.speed * self.dt
-        self.steps += 1
-        return self._post(a)
+        obs, rew, flags = self.step_views(action)
+        return obs.copy(), rew.copy(), flags[0].copy(), flags[1].copy()
+
+    def step_views(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`step` without the copies: the core's own (obs, reward, [terminated,
+        truncated]) buffers, overwritten by the next step (for the env shells)."""
+        act = action if type(action) is np.ndarray else np.asarray(action)
+        if act.dtype != np.float64 and act.dtype != np.float32:
+            act = act.astype(np.float64)
+        if act.ndim != 2:
+            act = act.reshape(self.n, -1)
+        if not act.flags.c_contiguous:
+            act = np.ascontiguousarray(act)
+        if self.open_loop:
+            self._steer[:] = self.steer_input(act)[0]
+        kernel = fused.step_parallel if self.n > 1 and _use_parallel(self.n) else fused.step_serial
+        F, C, I, obs, flags = self._F, self._C, self._I, self._obs, self._flags
+        while status := kernel(F, C, I, obs, flags, act):
+            self._rare_work(status)
+        return obs, self._rew, flags
+
+    def _rare_work(self, status: int) -> None:
+        """What a kernel call flagged: refill a noise block or extend a road window (then the
+        step runs), or raise as the plant and the road do."""
+        if status & fused.BAD_INPUT:
+            self.plant._check_finite(self._u, "input")
+        if status & fused.BAD_STATE:
+            self.plant._check_finite(self.plant.x, "state (the integration diverged)")
+        for bit, bank, j in zip((fused.REFILL_WAKE, fused.REFILL_TURB), self._banks(),
+                                (fused.J_WK, fused.J_TK), strict=True):  # fmt: skip
+            if status & bit:
+                _refill(bank._rngs, bank._noise)
+                self._I[self._I[j]] = 0
+                bank._k = 0
+        road = self.road
+        if status & fused.ROAD_SHIFT:
+            for car in range(self.n):
+                while (self.s[car] - road._s0[car]) / road.spacing + 2 >= road._width:
+                    road._shift(car)
+        elif status & fused.ROAD_BEHIND:
+            raise ValueError("road positions must not decrease by more than the kept history")
 
     def _post(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         n = self.n
@@ -337,23 +511,25 @@ class LaneKeepCore:
         self, car: int, privileged: bool, at_reset: bool = False
     ) -> PublicInfo | PrivilegedInfo:
         """``info`` of car ``car`` as :mod:`aerohandling.envs.info` defines it."""
+        s = float(self.s[car])
+        if not privileged:
+            return {"time": float(self.t[car]), "dt": self.dt, "speed": self.speed,
+                    "action_mode": self._action_mode, "action_scale": self.scale,
+                    "distance": s}  # fmt: skip
         out: dict[str, Any] = {
-            "time": float(self.t[car]),
-            "dt": self.dt,
-            "speed": self.speed,
-            "action_mode": "angle_rate" if self.open_loop else self.cfg.action_mode,
-            "action_scale": self.scale,
-            "distance": float(self.s[car]),
-        }
-        if privileged:
-            out["state"] = self.plant.x[car].copy()
-            out["outputs"] = self.plant.y[car].copy()
-            out["aero_loads"] = self.aero.loads_cg[car].copy()
-            out["aero_coefficients"] = self.aero.coefficients[car].copy()
-            out["preview_distances"] = PREVIEW_CURVATURE_POINTS.copy()
-            out["preview_curvature"] = self.lane.curvature(self.s[car] + PREVIEW_CURVATURE_POINTS)
-            if at_reset:
-                out["vehicle_params"] = self.params
+            "time": float(self.t[car]), "dt": self.dt, "speed": self.speed,
+            "action_mode": self._action_mode, "action_scale": self.scale, "distance": s,
+            "state": self.plant.x[car].copy(), "outputs": self.plant.y[car].copy(),
+            "aero_loads": self.aero.loads_cg[car].copy(),
+            "aero_coefficients": self.aero.coefficients[car].copy(),
+            "preview_distances": PREVIEW_CURVATURE_POINTS.copy(),
+            # a straight lane's curvature is zero everywhere: no lookup
+            "preview_curvature": np.zeros(PREVIEW_CURVATURE_POINTS.size)
+            if self.lane.is_straight
+            else self.lane.curvature(s + PREVIEW_CURVATURE_POINTS),
+        }  # fmt: skip
+        if at_reset:
+            out["vehicle_params"] = self.params
         return out  # type: ignore[return-value]
 
 
@@ -398,11 +574,11 @@ class LaneKeepEnv(gym.Env):
         return self.core.observe()[0], self.core.info(0, self.config.privileged_info, True)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        obs, rew, term, trunc = self.core.step(check_action(action, (1,)).reshape(1, 1))
+        obs, rew, flags = self.core.step_views(check_action(action, (1,)).reshape(1, 1))
         if self.render_mode is not None:
             self._record()
         info = self.core.info(0, self.config.privileged_info)
-        return obs[0], float(rew[0]), bool(term[0]), bool(trunc[0]), info
+        return obs[0].copy(), float(rew[0]), bool(flags[0, 0]), bool(flags[1, 0]), info
 
     def _record(self) -> None:
         c = self.core

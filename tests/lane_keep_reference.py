@@ -1,4 +1,4 @@
-"""Pinned recipe of the lane-keeping reference trajectories (``tests/data/lane_keep_reference.npz``).
+"""Pinned recipe of the lane-keeping reference trajectories, ``tests/data/lane_keep_reference.npz``.
 
 The file was written by the step before the fused kernel (base commit b32cbc4): the fused step
 must reproduce it bit for bit. Regenerate (only when the physics is meant to change) with
@@ -31,15 +31,29 @@ SETUPS: dict[str, tuple[dict, int, int]] = {
     "step_steer": ({**PRIV, "scenario": "step_steer", "step_steer_period": 1.0}, 1, 12),
     "random_steer": ({**PRIV, "scenario": "random_steer"}, 1, 13),
     "no_wake_gust_torque": (
-        {**PRIV, "wake_fluctuations": False, "gust": True, "start_distance": 95.0,
-         "action_mode": "torque", "initial_offset_std": 0.2, "initial_heading_std": 0.01},
-        1, 14,
+        {
+            **PRIV,
+            "wake_fluctuations": False,
+            "gust": True,
+            "start_distance": 95.0,
+            "action_mode": "torque",
+            "initial_offset_std": 0.2,
+            "initial_heading_std": 0.01,
+        },
+        1,
+        14,
     ),  # fmt: skip
     "batch7": ({**CAMPAIGN, "max_episode_steps": 100}, 7, 20),
     "batch7_linear_lane_change": (
-        {"tyre_model": "linear", "scenario": "lane_change", "start_distance": 190.0,
-         "road_class": "A", "max_episode_steps": 120},
-        7, 30,
+        {
+            "tyre_model": "linear",
+            "scenario": "lane_change",
+            "start_distance": 190.0,
+            "road_class": "A",
+            "max_episode_steps": 120,
+        },
+        7,
+        30,
     ),  # fmt: skip
 }
 
@@ -90,8 +104,9 @@ def run_setup(name: str) -> dict[str, np.ndarray]:
 
 
 def record(path: Path = REFERENCE) -> None:
-    from aerohandling.core.files import atomic_write_bytes
     import io
+
+    from aerohandling.core.files import atomic_write_bytes
 
     data = {}
     for name in SETUPS:
