@@ -1,111 +1,172 @@
-"""Environment throughput with observations and rewards, peers measured in the same run.
+"""Environment throughput, like for like against highway-env's ``lane-keeping-v0``.
 
-Targets (issue "Gymnasium environments"): single env full step >= 20 k steps/s, with
-highway-env's ``lane-keeping-v0`` measured beside it when installed (about 6 k steps/s here),
-ratio printed; batched env at N = 1024 >= 2 M vehicle-steps/s.
+Both environments are built with ``gymnasium.make`` (the same wrapper stack: TimeLimit,
+OrderEnforcing, PassiveEnvChecker), stepped the same number of times with the same action
+source (the same precomputed uniform actions, and ``action_space.sample()``), reset whenever
+an episode ends, in interleaved repeats (one run of each peer per repeat) so machine load hits
+both alike; medians. Figures: us per step, steps/s, the ratio to highway-env, and per simulated
+second (our step is 0.01 s, theirs 1/simulation_frequency = 0.1 s: simulated seconds per wall
+second and that ratio). Rows: the bare default env, the campaign's setup (privileged info,
+ISO 8608 road class A, wake fluctuations on: what ``aerohandling evaluate`` runs), and the
+vector env at N = 1024 with linear (exact ZOH) and Magic Formula (RK4) tyres, with the serial
+and the parallel kernel each and the one ``use_parallel`` picks.
 
-Run: python benchmarks/bench_env.py [--repeats 5]   (on an otherwise idle machine)
+Targets (issue 16): campaign setup <= 30 us/step, >= 10x highway-env like for like;
+N = 1024 >= 5 M vehicle-steps/s linear, >= 1 M MF.
+
+Run: python benchmarks/bench_env.py [--repeats 7] [--no-record]   (alone on the machine);
+records section ``env`` of benchmarks/results/performance.json.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
 import warnings
+from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
-from aerohandling.envs.lane_keep import LaneKeepEnv
-from aerohandling.envs.vector import LaneKeepVectorEnv
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _results import record  # noqa: E402
+
+import aerohandling.envs  # noqa: E402,F401  (registers aerohandling/LaneKeep-v0)
+from aerohandling.envs import lane_keep  # noqa: E402
+from aerohandling.envs.vector import LaneKeepVectorEnv  # noqa: E402
+
+OUR_DT = 0.01  # s per step
+CAMPAIGN = {"privileged_info": True, "road_class": "A", "configuration": "baseline"}
+ACTION_AMPLITUDE = 0.05  # the precomputed uniform actions: small, so neither car leaves its lane
 
 
-def _median(fn, repeats: int) -> float:
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
-
-
-def single_rate(steps: int, repeats: int, wrapped: bool, **opts) -> float:
-    if wrapped:
-        import gymnasium as gym
-
-        import aerohandling.envs  # noqa: F401
-
-        env = gym.make("aerohandling/LaneKeep-v0", max_episode_steps=10**9, **opts)
-    else:
-        env = LaneKeepEnv(**opts)
-    env.reset(seed=0)
-    rng = np.random.default_rng(0)
-    acts = rng.uniform(-0.02, 0.02, size=(steps, 1)).astype(np.float32)
-
-    def run():
-        env.reset(seed=0)
-        for k in range(steps):
-            env.step(acts[k])
-
-    return steps / _median(run, repeats)
-
-
-def vector_rate(n: int, steps: int, repeats: int, **opts) -> float:
-    venv = LaneKeepVectorEnv(n, max_episode_steps=10**9, **opts)
-    venv.reset(seed=0)
-    a = np.zeros((n, 1))
-    venv.step(a)
-
-    def run():
-        for _ in range(steps):
-            venv.step(a)
-
-    return n * steps / _median(run, repeats)
-
-
-def highway_env_rate(steps: int, repeats: int) -> float | None:
-    try:
-        import gymnasium as gym
+def _make(peer: str, **opts):
+    if peer == "highway-env":
         import highway_env  # noqa: F401
-    except ImportError:
-        return None
+
+        return gym.make("lane-keeping-v0")
+    return gym.make("aerohandling/LaneKeep-v0", **opts)
+
+
+def _runner(env, steps: int, source: str):
+    """A closure stepping ``env`` ``steps`` times (resetting at episode ends); returns the
+    number of resets it made."""
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-ACTION_AMPLITUDE, ACTION_AMPLITUDE, (steps, 1)).astype(np.float32)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+
+    def run() -> int:
+        env.reset(seed=0)
+        resets = 0
+        sample = env.action_space.sample
+        step = env.step
+        for k in range(steps):
+            a = acts[k] if source == "precomputed" else sample()
+            _, _, term, trunc, _ = step(a)
+            if term or trunc:
+                env.reset()
+                resets += 1
+        return resets
+
+    return run
+
+
+def single_rows(steps: int, hw_steps: int, repeats: int) -> dict[str, dict]:
+    """us/step of each peer and action source, interleaved repeats, medians."""
+    peers = {"bare": {}, "campaign": CAMPAIGN}
+    out = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        env = gym.make("lane-keeping-v0")
-        env.reset(seed=0)
+        try:
+            hw = _make("highway-env")
+            hw_dt = 1.0 / hw.unwrapped.config["simulation_frequency"]
+        except ImportError:
+            hw, hw_dt = None, None
+        for source in ("precomputed", "sample"):
+            runs = {name: (_runner(_make("ours", **o), steps, source), steps)
+                    for name, o in peers.items()}  # fmt: skip
+            if hw is not None:
+                runs["highway-env"] = (_runner(hw, hw_steps, source), hw_steps)
+            times: dict[str, list[float]] = {k: [] for k in runs}
+            resets: dict[str, int] = {}
+            for _ in range(repeats):
+                for name, (run, n) in runs.items():
+                    t0 = time.perf_counter()
+                    resets[name] = run()
+                    times[name].append((time.perf_counter() - t0) / n)
+            for name, ts in times.items():
+                us = float(np.median(ts)) * 1e6
+                dt = hw_dt if name == "highway-env" else OUR_DT
+                out[f"{name}/{source}"] = {
+                    "us_per_step": us, "steps_per_s": 1e6 / us,
+                    "sim_s_per_wall_s": dt * 1e6 / us, "dt_s": dt,
+                    "resets_per_run": resets[name],
+                    "steps_per_run": runs[name][1],
+                }  # fmt: skip
+    return out
 
-        def run():
-            env.reset(seed=0)
+
+def vector_rate(n: int, steps: int, repeats: int, kernel: str | None, **opts) -> float:
+    """Vehicle-steps/s of the vector env; ``kernel``: force 'serial' or 'parallel' (None: as
+    ``use_parallel`` picks)."""
+    saved = lane_keep._use_parallel
+    if kernel is not None:
+        lane_keep._use_parallel = lambda _n: kernel == "parallel"
+    try:
+        venv = LaneKeepVectorEnv(n, max_episode_steps=10**9, **opts)
+        venv.reset(seed=0)
+        a = np.random.default_rng(0).uniform(-0.02, 0.02, (n, 1)).astype(np.float32)
+        venv.step(a)
+        ts = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
             for _ in range(steps):
-                _, _, term, trunc, _ = env.step(env.action_space.sample())
-                if term or trunc:
-                    env.reset()
-
-        return steps / _median(run, repeats)
+                venv.step(a)
+            ts.append(time.perf_counter() - t0)
+    finally:
+        lane_keep._use_parallel = saved
+    return n * steps / float(np.median(ts))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=5)
-    r = ap.parse_args().repeats
-    rows = [
-        ("single env (LaneKeepEnv), steps/s", single_rate(3000, r, False), ">= 20k"),
-        ("single env via gymnasium.make (+checker/TimeLimit), steps/s",
-         single_rate(3000, r, True), ""),
-        ("single env, linear tyres (exact ZOH), steps/s",
-         single_rate(3000, r, False, tyre_model="linear"), ""),
-    ]  # fmt: skip
-    hw = highway_env_rate(1000, r)
-    if hw is not None:
-        rows.append(("highway-env lane-keeping-v0 (random actions), steps/s", hw, "peer"))
-    rows.append(("vector env N=1024, linear tyres (ZOH), M vehicle-steps/s",
-                 vector_rate(1024, 100, r, tyre_model="linear") / 1e6, ">= 2"))  # fmt: skip
-    rows.append(("vector env N=1024, MF tyres (RK4), M vehicle-steps/s",
-                 vector_rate(1024, 30, r) / 1e6, ""))  # fmt: skip
-    print(f"{'figure':<64} {'value':>12}  target")
-    for name, val, tgt in rows:
-        print(f"{name:<64} {val:12.3f}  {tgt}")
-    if hw is not None:
-        print(f"ratio single env / highway-env: {rows[0][1] / hw:.2f}")
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--steps", type=int, default=3000, help="steps per run of our env")
+    ap.add_argument("--hw-steps", type=int, default=300, help="steps per run of highway-env")
+    ap.add_argument("--no-record", action="store_true", help="print only")
+    args = ap.parse_args()
+    load_start = os.getloadavg()
+    r = args.repeats
+    single = single_rows(args.steps, args.hw_steps, r)
+    print(f"load average at start: {load_start[0]:.2f}")
+    print(f"{'single env via gymnasium.make':<34} {'source':<12} {'us/step':>9} {'steps/s':>9} "
+          f"{'x hw':>6} {'sim s/s':>8} {'x hw':>6} {'resets':>6}")  # fmt: skip
+    figures: dict[str, object] = {"single": single}
+    for key, row in single.items():
+        name, source = key.split("/")
+        peer = single.get(f"highway-env/{source}")
+        if peer is not None:
+            row["ratio_steps"] = peer["us_per_step"] / row["us_per_step"]
+            row["ratio_sim_time"] = row["sim_s_per_wall_s"] / peer["sim_s_per_wall_s"]
+        print(f"{name:<34} {source:<12} {row['us_per_step']:9.1f} {row['steps_per_s']:9.0f} "
+              f"{row.get('ratio_steps', float('nan')):6.2f} {row['sim_s_per_wall_s']:8.1f} "
+              f"{row.get('ratio_sim_time', float('nan')):6.2f} "
+              f"{row['resets_per_run']:>6}")  # fmt: skip
+    vec = {}
+    for tyres, steps in (("linear", 100), ("magic_formula", 30)):
+        for kernel in ("serial", "parallel", None):
+            rate = vector_rate(1024, steps, r, kernel, tyre_model=tyres)
+            vec[f"{tyres}/{kernel or 'default'}"] = rate / 1e6
+    figures["vector_n1024_M_vehicle_steps_per_s"] = vec
+    figures["use_parallel_1024"] = bool(lane_keep._use_parallel(1024))
+    print("vector env N = 1024, M vehicle-steps/s (targets: linear >= 5, MF >= 1)")
+    for key, val in vec.items():
+        print(f"  {key:<28} {val:8.2f}")
+    if not args.no_record:
+        print("recorded", record("env", figures, load_start))
 
 
 if __name__ == "__main__":

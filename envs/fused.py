@@ -73,6 +73,7 @@ FLOAT_SCALARS = (
  H_LAG, H_SIN2B, H_HAS_ROAD, H_CURVED, H_PERIODIC, H_OPEN_LOOP, H_ZOH, H_ANGLE, H_NSUB,
  H_LIMIT) = range(58, 89)  # fmt: skip
 N_HEADER = 89
+CHUNKS = 64  # contiguous runs of cars the parallel kernel hands to its threads
 (S_DT, S_SPEED, S_SDT, S_SCALE, S_RX, S_RZ, S_SC0, S_SC1, S_SC2, S_LAGA, S_LAG1, S_XREF, S_UAIR,
  S_SL0, S_SL1, S_SL2, S_GV, S_GSTART, S_GRAMP, S_GZONE, S_RSP, S_WB, S_TOL, S_TTOL, S_LANEL,
  S_DTP) = range(26)  # fmt: skip
@@ -195,156 +196,197 @@ def _ramp(v, cosine):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _inputs(c, action, st, co, it, fl, wk, tk):  # pragma: no cover - compiled
-    """Car c's plant input for the coming step (steps 1-3 of the module docstring)."""
+def _inputs(lo, hi, action, st, co, it, fl, wk, tk):  # pragma: no cover - compiled
+    """Plant inputs of cars lo..hi-1 for the coming step (steps 1-3 of the module
+    docstring); False if one is not finite. The arrays are unpacked once per call, not per
+    car (each unpacking costs reference counting)."""
     x, u, s, A, steer, coef, loads, wind, lwy, lwx = (
         st[0], st[2], st[4], st[5], st[6], st[8], st[9], st[10], st[11], st[12]
     )  # fmt: skip
+    wx, wxn, wnoise, tx, txn, tnoise, z, s0 = (
+        st[13],
+        st[14],
+        st[15],
+        st[16],
+        st[17],
+        st[18],
+        st[19],
+        st[20],
+    )
+    wptr, widx, wboff, wblen, tptr, tidx, tboff, tblen = (
+        it[1],
+        it[2],
+        it[3],
+        it[4],
+        it[5],
+        it[6],
+        it[7],
+        it[8],
+    )
+    wphi, wsq, wval, woff, tphi, tsq, tval, toff = (
+        co[6],
+        co[7],
+        co[8],
+        co[9],
+        co[10],
+        co[11],
+        co[12],
+        co[13],
+    )
+    grid, kappa = co[14], co[15]
     sc = co[25]
-    a = action[c, 0]
-    a = min(max(a, -1.0), 1.0)
-    A[c] = a
-    if not fl[H_OPEN_LOOP]:
-        steer[c] = a * sc[S_SCALE]
-    u[c, pl.U_STEER] = steer[c]
-    if fl[H_HAS_WAKE]:
-        wx = st[13]
-        for ch in range(3):
-            coef[c, ch] = _filter_out(c, wx, it[1], it[2], co[8], co[9], ch)
-        _filter_update(c, wx, st[14], st[15], wk, it[3], it[4], co[6], co[7])
-    else:
-        for ch in range(3):
-            coef[c, ch] = 0.0
-    if fl[H_HAS_LAT]:
-        if fl[H_HAS_TURB] or fl[H_HAS_GUST]:
-            w0 = 0.0
-            w1 = 0.0
-            if fl[H_HAS_TURB]:
-                tx = st[16]
-                w0 += _filter_out(c, tx, it[5], it[6], co[12], co[13], 0)
-                w1 += _filter_out(c, tx, it[5], it[6], co[12], co[13], 1)
-                _filter_update(c, tx, st[17], st[18], tk, it[7], it[8], co[10], co[11])
-            if fl[H_HAS_GUST]:
-                cos_ = fl[H_GUST_COS]
-                start, ramp, zone = sc[S_GSTART], sc[S_GRAMP], sc[S_GZONE]
-                up = _ramp((s[c] - start) / ramp, cos_)
-                down = _ramp((s[c] - start - ramp - zone) / ramp, cos_)
-                w1 += sc[S_GV] * (up - down)
-            wind[c, 0] = w0
-            wind[c, 1] = w1
-            psi = x[c, pl.PSI]
-            cp, sp = np.cos(psi), np.sin(psi)
-            wxc = cp * w0 + sp * w1
-            wyc = -sp * w0 + cp * w1
-        else:
-            wxc = 0.0
-            wyc = 0.0
-        if fl[H_LAG]:
-            lwy[c] = sc[S_LAGA] * lwy[c] + sc[S_LAG1] * wyc
-            lwx[c] = sc[S_LAGA] * lwx[c] + sc[S_LAG1] * wxc
-        else:
-            lwy[c] = wyc
-            lwx[c] = wxc
-        uair = sc[S_UAIR]
-        v_rel = x[c, pl.VY] + sc[S_XREF] * x[c, pl.R] - lwy[c]
-        u_rel = uair - lwx[c]
-        beta = np.arctan2(-v_rel, u_rel)
-        q = np.hypot(u_rel, v_rel) / uair
-        g = 0.5 * np.sin(2 * beta) if fl[H_SIN2B] else beta
-        q2 = q * q
-        coef[c, 0] += g * sc[S_SL0] * q2
-        coef[c, 1] += g * sc[S_SL1] * q2
-        coef[c, 2] += g * sc[S_SL2] * q2
-    f0 = coef[c, 0] * sc[S_SC0]
-    f1 = coef[c, 1] * sc[S_SC1]
-    f2 = coef[c, 2] * sc[S_SC2]
-    loads[c, 0] = f0
-    loads[c, 1] = f1 + sc[S_RX] * f0
-    loads[c, 2] = f2 - sc[S_RZ] * f0
-    u[c, pl.U_FY] = loads[c, 0]
-    u[c, pl.U_MZ] = loads[c, 1]
-    u[c, pl.U_MX] = loads[c, 2]
-    if fl[H_HAS_ROAD]:
-        z, s0, sp_ = st[19], st[20], sc[S_RSP]
-        for j in range(2):
-            pos = s[c] if j == 0 else s[c] - sc[S_WB]
-            idx = (pos - s0[c]) / sp_
-            i0 = np.int64(np.floor(idx))
-            frac = idx - i0
-            u[c, pl.U_ZF0 + j] = z[c, i0] * (1.0 - frac) + z[c, i0 + 1] * frac
-    if fl[H_CURVED]:
-        sk = np.mod(s[c], sc[S_LANEL]) if fl[H_PERIODIC] else s[c]
-        u[c, pl.U_KAPPA] = np.interp(sk, co[14], co[15])
     finite = True
-    for i in range(pl.N_U):
-        if not np.isfinite(u[c, i]):
-            finite = False
+    for c in range(lo, hi):
+        a = action[c, 0]
+        a = min(max(a, -1.0), 1.0)
+        A[c] = a
+        if not fl[H_OPEN_LOOP]:
+            steer[c] = a * sc[S_SCALE]
+        u[c, pl.U_STEER] = steer[c]
+        if fl[H_HAS_WAKE]:
+            for ch in range(3):
+                coef[c, ch] = _filter_out(c, wx, wptr, widx, wval, woff, ch)
+            _filter_update(c, wx, wxn, wnoise, wk, wboff, wblen, wphi, wsq)
+        else:
+            for ch in range(3):
+                coef[c, ch] = 0.0
+        if fl[H_HAS_LAT]:
+            if fl[H_HAS_TURB] or fl[H_HAS_GUST]:
+                w0 = 0.0
+                w1 = 0.0
+                if fl[H_HAS_TURB]:
+                    w0 += _filter_out(c, tx, tptr, tidx, tval, toff, 0)
+                    w1 += _filter_out(c, tx, tptr, tidx, tval, toff, 1)
+                    _filter_update(c, tx, txn, tnoise, tk, tboff, tblen, tphi, tsq)
+                if fl[H_HAS_GUST]:
+                    cos_ = fl[H_GUST_COS]
+                    start, ramp, zone = sc[S_GSTART], sc[S_GRAMP], sc[S_GZONE]
+                    up = _ramp((s[c] - start) / ramp, cos_)
+                    down = _ramp((s[c] - start - ramp - zone) / ramp, cos_)
+                    w1 += sc[S_GV] * (up - down)
+                wind[c, 0] = w0
+                wind[c, 1] = w1
+                psi = x[c, pl.PSI]
+                cp, sp = np.cos(psi), np.sin(psi)
+                wxc = cp * w0 + sp * w1
+                wyc = -sp * w0 + cp * w1
+            else:
+                wxc = 0.0
+                wyc = 0.0
+            if fl[H_LAG]:
+                lwy[c] = sc[S_LAGA] * lwy[c] + sc[S_LAG1] * wyc
+                lwx[c] = sc[S_LAGA] * lwx[c] + sc[S_LAG1] * wxc
+            else:
+                lwy[c] = wyc
+                lwx[c] = wxc
+            uair = sc[S_UAIR]
+            v_rel = x[c, pl.VY] + sc[S_XREF] * x[c, pl.R] - lwy[c]
+            u_rel = uair - lwx[c]
+            beta = np.arctan2(-v_rel, u_rel)
+            q = np.hypot(u_rel, v_rel) / uair
+            g = 0.5 * np.sin(2 * beta) if fl[H_SIN2B] else beta
+            q2 = q * q
+            coef[c, 0] += g * sc[S_SL0] * q2
+            coef[c, 1] += g * sc[S_SL1] * q2
+            coef[c, 2] += g * sc[S_SL2] * q2
+        f0 = coef[c, 0] * sc[S_SC0]
+        f1 = coef[c, 1] * sc[S_SC1]
+        f2 = coef[c, 2] * sc[S_SC2]
+        loads[c, 0] = f0
+        loads[c, 1] = f1 + sc[S_RX] * f0
+        loads[c, 2] = f2 - sc[S_RZ] * f0
+        u[c, pl.U_FY] = loads[c, 0]
+        u[c, pl.U_MZ] = loads[c, 1]
+        u[c, pl.U_MX] = loads[c, 2]
+        if fl[H_HAS_ROAD]:
+            sp_ = sc[S_RSP]
+            for j in range(2):
+                pos = s[c] if j == 0 else s[c] - sc[S_WB]
+                idx = (pos - s0[c]) / sp_
+                i0 = np.int64(np.floor(idx))
+                frac = idx - i0
+                u[c, pl.U_ZF0 + j] = z[c, i0] * (1.0 - frac) + z[c, i0 + 1] * frac
+        if fl[H_CURVED]:
+            sk = np.mod(s[c], sc[S_LANEL]) if fl[H_PERIODIC] else s[c]
+            u[c, pl.U_KAPPA] = np.interp(sk, grid, kappa)
+        ok = True
+        for i in range(pl.N_U):
+            if not np.isfinite(u[c, i]):
+                ok = False
+        finite &= ok
     return finite
 
 
 @numba.njit(cache=True)
-def _advance_car(c, st, co, it, fl, obs, flags, k1, k2, k3, k4, xt, xn):  # pragma: no cover
-    """Car c's plant step, clock, observation, reward and flags (steps 4-5)."""
+def _advance(lo, hi, st, co, it, fl, obs, flags):  # pragma: no cover - compiled
+    """Plant step, clock, observation, reward and flags of cars lo..hi-1 (steps 4-5); False
+    if a state is not finite."""
     x, y, u, t, s, A, rew = st[0], st[1], st[2], st[3], st[4], st[5], st[7]
-    sc = co[25]
-    if fl[H_ZOH]:
-        if fl[H_ANGLE]:
-            x[c, pl.WSW] = u[c, pl.U_STEER]
-        _zoh_one(x[c], u[c], co[1], co[2], co[3], co[4], co[5], xn, y[c])
-    else:
-        _rk4_one(x[c], u[c], co[0][c], sc[S_DTP], fl[H_NSUB], k1, k2, k3, k4, xt, y[c])
-        derivatives(x[c], u[c], co[0][c], k1, y[c])
-    t[c] += sc[S_DT]
-    s[c] += sc[S_SDT]
-    steps = it[0]
-    steps[c] += 1
-    # observation (as lane_keep._observe_reward, float32 rounding included)
-    yy, psi, r = x[c, pl.Y], x[c, pl.PSI], x[c, pl.R]
-    obs[c, 0] = yy
-    obs[c, 1] = psi
-    obs[c, 2] = r
-    obs[c, 3] = y[c, pl.O_AY]
-    obs[c, 4] = x[c, pl.TSW]
-    obs[c, 5] = y[c, pl.O_TSW]
-    obs[c, 6] = sc[S_SPEED]
-    prev = co[21]
-    sk = s[c]
-    grid, tk1, tk2 = co[14], co[16], co[17]
-    here1 = 0.0
-    here2 = 0.0
-    if fl[H_CURVED]:
-        if fl[H_PERIODIC]:
-            grid, tk1, tk2 = co[18], co[19], co[20]
-            sk = np.mod(sk, sc[S_LANEL])
-        here2 = np.interp(sk, grid, tk2)
-        here1 = np.interp(sk, grid, tk1)
-    for k in range(prev.size):
-        ahead = 0.0
-        if fl[H_CURVED]:
-            ahead = np.interp(sk + prev[k], grid, tk2) - here2 - prev[k] * here1
-        obs[c, 7 + k] = -yy - psi * prev[k] + ahead
-    lo, hi = co[23], co[24]
-    for i in range(obs.shape[1]):
-        v = obs[c, i]
-        if not np.isfinite(v):
-            v = 0.0
-        obs[c, i] = min(max(v, lo[i]), hi[i])
-    w = co[22]
-    tol = sc[S_TOL]
-    t_sw = y[c, pl.O_TSW]
-    a = A[c]
-    rew[c] = (
-        w[0] - w[1] * (yy / tol) ** 2 - w[2] * (psi / 0.05) ** 2
-        - w[3] * (t_sw / 5.0) ** 2 - w[4] * a * a
+    p, ad, bd, cc, dd, y0 = co[0], co[1], co[2], co[3], co[4], co[5]
+    grid0, k1_, k2_, ge, k1e, k2e, prev, w, olo, ohi = (
+        co[14], co[16], co[17], co[18], co[19], co[20], co[21], co[22], co[23], co[24]
     )  # fmt: skip
+    sc = co[25]
+    steps = it[0]
+    k1, k2, k3, k4 = np.empty(pl.N_X), np.empty(pl.N_X), np.empty(pl.N_X), np.empty(pl.N_X)
+    xt, xn = np.empty(pl.N_X), np.empty(pl.N_X)
     finite = True
-    for i in range(x.shape[1]):
-        if not np.isfinite(x[c, i]):
-            finite = False
-    term = (abs(yy) > sc[S_TTOL]) or (abs(r) > 1.5) or (abs(y[c, pl.O_BETA]) > 0.3) or not finite
-    flags[0, c] = term
-    limit = fl[H_LIMIT]
-    flags[1, c] = (limit > 0) and (steps[c] >= limit) and not term
+    for c in range(lo, hi):
+        if fl[H_ZOH]:
+            if fl[H_ANGLE]:
+                x[c, pl.WSW] = u[c, pl.U_STEER]
+            _zoh_one(x[c], u[c], ad, bd, cc, dd, y0, xn, y[c])
+        else:
+            _rk4_one(x[c], u[c], p[c], sc[S_DTP], fl[H_NSUB], k1, k2, k3, k4, xt, y[c])
+            derivatives(x[c], u[c], p[c], k1, y[c])
+        t[c] += sc[S_DT]
+        s[c] += sc[S_SDT]
+        steps[c] += 1
+        # observation (as lane_keep._observe_reward, float32 rounding included)
+        yy, psi, r = x[c, pl.Y], x[c, pl.PSI], x[c, pl.R]
+        obs[c, 0] = yy
+        obs[c, 1] = psi
+        obs[c, 2] = r
+        obs[c, 3] = y[c, pl.O_AY]
+        obs[c, 4] = x[c, pl.TSW]
+        obs[c, 5] = y[c, pl.O_TSW]
+        obs[c, 6] = sc[S_SPEED]
+        sk = s[c]
+        grid, tk1, tk2 = grid0, k1_, k2_
+        here1 = 0.0
+        here2 = 0.0
+        if fl[H_CURVED]:
+            if fl[H_PERIODIC]:
+                grid, tk1, tk2 = ge, k1e, k2e
+                sk = np.mod(sk, sc[S_LANEL])
+            here2 = np.interp(sk, grid, tk2)
+            here1 = np.interp(sk, grid, tk1)
+        for k in range(prev.size):
+            ahead = 0.0
+            if fl[H_CURVED]:
+                ahead = np.interp(sk + prev[k], grid, tk2) - here2 - prev[k] * here1
+            obs[c, 7 + k] = -yy - psi * prev[k] + ahead
+        for i in range(obs.shape[1]):
+            v = obs[c, i]
+            if not np.isfinite(v):
+                v = 0.0
+            obs[c, i] = min(max(v, olo[i]), ohi[i])
+        tol = sc[S_TOL]
+        t_sw = y[c, pl.O_TSW]
+        a = A[c]
+        rew[c] = (
+            w[0] - w[1] * (yy / tol) ** 2 - w[2] * (psi / 0.05) ** 2
+            - w[3] * (t_sw / 5.0) ** 2 - w[4] * a * a
+        )  # fmt: skip
+        ok = True
+        for i in range(x.shape[1]):
+            if not np.isfinite(x[c, i]):
+                ok = False
+        term = (abs(yy) > sc[S_TTOL]) or (abs(r) > 1.5) or (abs(y[c, pl.O_BETA]) > 0.3) or not ok
+        flags[0, c] = term
+        limit = fl[H_LIMIT]
+        flags[1, c] = (limit > 0) and (steps[c] >= limit) and not term
+        finite &= ok
     return finite
 
 
@@ -358,22 +400,14 @@ def step_serial(F, C, I, obs, flags, action):  # pragma: no cover - compiled
     n = I[H_N]
     wk, tk = I[I[J_WK]], I[I[J_TK]]
     fl = I  # the flags are read from the header (absolute indices)
-    ok = True
-    for c in range(n):
-        if not _inputs(c, action, st, co, it, fl, wk, tk):
-            ok = False
+    ok = _inputs(0, n, action, st, co, it, fl, wk, tk)
     if I[H_HAS_WAKE]:
         I[I[J_WK]] += 1
     if I[H_HAS_TURB]:
         I[I[J_TK]] += 1
     if not ok:
         return BAD_INPUT
-    k1, k2, k3, k4 = np.empty(pl.N_X), np.empty(pl.N_X), np.empty(pl.N_X), np.empty(pl.N_X)
-    xt, xn = np.empty(pl.N_X), np.empty(pl.N_X)
-    for c in range(n):
-        if not _advance_car(c, st, co, it, fl, obs, flags, k1, k2, k3, k4, xt, xn):
-            ok = False
-    return 0 if ok else BAD_STATE
+    return 0 if _advance(0, n, st, co, it, fl, obs, flags) else BAD_STATE
 
 
 @numba.njit(cache=True, parallel=True)
@@ -386,17 +420,16 @@ def step_parallel(F, C, I, obs, flags, action):  # pragma: no cover - compiled
     n = I[H_N]
     wk, tk = I[I[J_WK]], I[I[J_TK]]
     fl = I
-    bad = np.zeros(n, dtype=np.bool_)
-    for c in numba.prange(n):
-        bad[c] = not _inputs(c, action, st, co, it, fl, wk, tk)
+    chunks = min(n, CHUNKS)
+    bad = np.zeros(chunks, dtype=np.bool_)
+    for j in numba.prange(chunks):
+        bad[j] = not _inputs(j * n // chunks, (j + 1) * n // chunks, action, st, co, it, fl, wk, tk)
     if I[H_HAS_WAKE]:
         I[I[J_WK]] += 1
     if I[H_HAS_TURB]:
         I[I[J_TK]] += 1
     if bad.any():
         return BAD_INPUT
-    for c in numba.prange(n):
-        k1, k2, k3, k4 = np.empty(pl.N_X), np.empty(pl.N_X), np.empty(pl.N_X), np.empty(pl.N_X)
-        xt, xn = np.empty(pl.N_X), np.empty(pl.N_X)
-        bad[c] = not _advance_car(c, st, co, it, fl, obs, flags, k1, k2, k3, k4, xt, xn)
+    for j in numba.prange(chunks):
+        bad[j] = not _advance(j * n // chunks, (j + 1) * n // chunks, st, co, it, fl, obs, flags)
     return BAD_STATE if bad.any() else 0
