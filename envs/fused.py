@@ -30,7 +30,7 @@ import numba
 import numpy as np
 
 from aerohandling.vehicle import plant as pl
-from aerohandling.vehicle.plant import _rk4_one, _zoh_one, derivatives
+from aerohandling.vehicle.plant import _rk4_one, derivatives
 
 # status bits of a kernel call; the first four: nothing was changed, do the rare work and call
 # again; the last two: the step ran, raise as the plant does
@@ -44,10 +44,10 @@ STATE_FIELDS = (
 CONST_FIELDS = (
     "p", "ad", "bd", "cc", "dd", "y0", "wphi", "wsq", "wval", "woff", "tphi", "tsq", "tval",
     "toff", "grid", "kappa", "k1", "k2", "ge", "k1e", "k2e", "prev", "weights", "lo", "hi",
-    "sc",
+    "sc", "zval",
 )  # fmt: skip
 INT_FIELDS = ("steps", "wk", "tk", "wptr", "widx", "wboff", "wblen", "tptr", "tidx", "tboff",
-              "tblen")  # fmt: skip
+              "tblen", "zptr", "zidx")  # fmt: skip
 INT_SCALARS = (
     "n", "nobs", "npv", "wns", "wnb", "wmm", "wnout", "wnblk", "tns", "tnb", "tmm", "tnout",
     "tnblk", "rw", "ngrid", "nge", "has_wake", "has_lat", "has_turb", "has_gust", "gust_cos",
@@ -61,23 +61,23 @@ FLOAT_SCALARS = (
 )  # fmt: skip
 
 # header layout of I: state offsets, const offsets, int-field offsets, int scalars
+_POS = {k: i for i, k in enumerate(STATE_FIELDS + CONST_FIELDS + INT_FIELDS + INT_SCALARS)}
 (O_X, O_Y, O_U, O_T, O_S, O_A, O_STEER, O_REW, O_COEF, O_LOADS, O_WIND, O_LWY, O_LWX, O_WX,
- O_WXN, O_WNOISE, O_TX, O_TXN, O_TNOISE, O_RZ, O_RS0) = range(21)  # fmt: skip
+ O_WXN, O_WNOISE, O_TX, O_TXN, O_TNOISE, O_RZ, O_RS0) = (_POS[k] for k in STATE_FIELDS)  # fmt: skip
 (K_P, K_AD, K_BD, K_CC, K_DD, K_Y0, K_WPHI, K_WSQ, K_WVAL, K_WOFF, K_TPHI, K_TSQ, K_TVAL, K_TOFF,
  K_GRID, K_KAPPA, K_K1, K_K2, K_GE, K_K1E, K_K2E, K_PREV, K_WEIGHTS, K_LO, K_HI,
- K_SC) = range(21, 47)  # fmt: skip
+ K_SC, K_ZVAL) = (_POS[k] for k in CONST_FIELDS)  # fmt: skip
 (J_STEPS, J_WK, J_TK, J_WPTR, J_WIDX, J_WBOFF, J_WBLEN, J_TPTR, J_TIDX, J_TBOFF,
- J_TBLEN) = range(47, 58)  # fmt: skip
+ J_TBLEN, J_ZPTR, J_ZIDX) = (_POS[k] for k in INT_FIELDS)  # fmt: skip
 (H_N, H_NOBS, H_NPV, H_WNS, H_WNB, H_WMM, H_WNOUT, H_WNBLK, H_TNS, H_TNB, H_TMM, H_TNOUT,
  H_TNBLK, H_RW, H_NGRID, H_NGE, H_HAS_WAKE, H_HAS_LAT, H_HAS_TURB, H_HAS_GUST, H_GUST_COS,
  H_LAG, H_SIN2B, H_HAS_ROAD, H_CURVED, H_PERIODIC, H_OPEN_LOOP, H_ZOH, H_ANGLE, H_NSUB,
- H_LIMIT) = range(58, 89)  # fmt: skip
-N_HEADER = 89
+ H_LIMIT) = (_POS[k] for k in INT_SCALARS)  # fmt: skip
+N_HEADER = len(_POS)
 CHUNKS = 64  # contiguous runs of cars the parallel kernel hands to its threads
 (S_DT, S_SPEED, S_SDT, S_SCALE, S_RX, S_RZ, S_SC0, S_SC1, S_SC2, S_LAGA, S_LAG1, S_XREF, S_UAIR,
  S_SL0, S_SL1, S_SL2, S_GV, S_GSTART, S_GRAMP, S_GZONE, S_RSP, S_WB, S_TOL, S_TTOL, S_LANEL,
  S_DTP) = range(26)  # fmt: skip
-assert len(STATE_FIELDS) + len(CONST_FIELDS) + len(INT_FIELDS) + len(INT_SCALARS) == N_HEADER
 assert len(FLOAT_SCALARS) == S_DTP + 1
 
 
@@ -138,12 +138,14 @@ def _views(F, C, I):  # pragma: no cover - compiled
         c1(K_TVAL, I[I[J_TPTR] + tnout]), c1(K_TOFF, tnout), c1(K_GRID, ngrid),
         c1(K_KAPPA, ngrid), c1(K_K1, ngrid), c1(K_K2, ngrid), c1(K_GE, nge), c1(K_K1E, nge),
         c1(K_K2E, nge), c1(K_PREV, npv), c1(K_WEIGHTS, 5), c1(K_LO, nobs), c1(K_HI, nobs),
-        C[I[K_SC] :],
+        C[I[K_SC] : I[K_SC] + len(FLOAT_SCALARS)],
+        C[I[K_ZVAL] : I[K_ZVAL] + I[I[J_ZPTR] + pl.N_X + pl.N_Y]],
     )  # fmt: skip
     it = (
         i1(J_STEPS, n), i1(J_WPTR, wnout + 1), i1(J_WIDX, I[I[J_WPTR] + wnout]),
         i1(J_WBOFF, wnblk), i1(J_WBLEN, wnblk), i1(J_TPTR, tnout + 1),
         i1(J_TIDX, I[I[J_TPTR] + tnout]), i1(J_TBOFF, tnblk), i1(J_TBLEN, tnblk),
+        i1(J_ZPTR, pl.N_X + pl.N_Y + 1), i1(J_ZIDX, I[I[J_ZPTR] + pl.N_X + pl.N_Y]),
     )  # fmt: skip
     return st, co, it
 
@@ -187,6 +189,41 @@ def _filter_update(c, x, xn, noise, k, boff, blen, phi, sq):  # pragma: no cover
                 xn[o + r, c] += phi[o + r, q] * x[o + q, c] + sq[o + r, q] * noise[c, k, o + q]
     for i in range(x.shape[0]):
         x[i, c] = xn[i, c]
+
+
+def zoh_sparse(ad, bd, cc, dd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(val, ptr, idx): the exact-ZOH matrices [ad bd; cc dd] as compressed rows over the
+    columns (x, u), zeros dropped (31 % of the entries are not zero). The sum over a row's
+    non-zero entries in column order equals the dense sum bit for bit for finite states (an
+    exact zero term changes at most the sign of a zero sum)."""
+    m = np.vstack([np.hstack([ad, bd]), np.hstack([cc, dd])])
+    ptr, idx, val = [0], [], []
+    for row in m:
+        nz = np.flatnonzero(row)
+        idx.extend(nz)
+        val.extend(row[nz])
+        ptr.append(len(idx))
+    return np.array(val, float), np.array(ptr, np.int64), np.array(idx, np.int64)
+
+
+@numba.njit(cache=True)
+def _zoh_sparse(x, u, val, ptr, idx, y0, xn, y):  # pragma: no cover - compiled
+    """``vehicle.plant._zoh_one`` on the compressed rows of :func:`zoh_sparse`."""
+    nx = x.size
+    for i in range(nx):
+        acc = 0.0
+        for q in range(ptr[i], ptr[i + 1]):
+            j = idx[q]
+            acc += val[q] * (x[j] if j < nx else u[j - nx])
+        xn[i] = acc
+    for i in range(nx):
+        x[i] = xn[i]
+    for i in range(y.size):
+        acc = y0[i]
+        for q in range(ptr[nx + i], ptr[nx + i + 1]):
+            j = idx[q]
+            acc += val[q] * (x[j] if j < nx else u[j - nx])
+        y[i] = acc
 
 
 @numba.njit(cache=True)
@@ -322,11 +359,12 @@ def _advance(lo, hi, st, co, it, fl, obs, flags):  # pragma: no cover - compiled
     """Plant step, clock, observation, reward and flags of cars lo..hi-1 (steps 4-5); False
     if a state is not finite."""
     x, y, u, t, s, A, rew = st[0], st[1], st[2], st[3], st[4], st[5], st[7]
-    p, ad, bd, cc, dd, y0 = co[0], co[1], co[2], co[3], co[4], co[5]
+    p, y0 = co[0], co[5]
     grid0, k1_, k2_, ge, k1e, k2e, prev, w, olo, ohi = (
         co[14], co[16], co[17], co[18], co[19], co[20], co[21], co[22], co[23], co[24]
     )  # fmt: skip
     sc = co[25]
+    zval, zptr, zidx = co[26], it[9], it[10]
     steps = it[0]
     k1, k2, k3, k4 = np.empty(pl.N_X), np.empty(pl.N_X), np.empty(pl.N_X), np.empty(pl.N_X)
     xt, xn = np.empty(pl.N_X), np.empty(pl.N_X)
@@ -335,7 +373,7 @@ def _advance(lo, hi, st, co, it, fl, obs, flags):  # pragma: no cover - compiled
         if fl[H_ZOH]:
             if fl[H_ANGLE]:
                 x[c, pl.WSW] = u[c, pl.U_STEER]
-            _zoh_one(x[c], u[c], ad, bd, cc, dd, y0, xn, y[c])
+            _zoh_sparse(x[c], u[c], zval, zptr, zidx, y0, xn, y[c])
         else:
             _rk4_one(x[c], u[c], p[c], sc[S_DTP], fl[H_NSUB], k1, k2, k3, k4, xt, y[c])
             derivatives(x[c], u[c], p[c], k1, y[c])
