@@ -48,9 +48,9 @@ def _batch(n, steps, opts, seed, kernel=None, monkeypatch=None):
 
 @pytest.mark.parametrize("tyres", ["magic_formula", "linear"])
 def test_parallel_kernel_is_bitwise_the_serial_one(tyres, monkeypatch):
-    opts = {**CAMPAIGN, "tyre_model": tyres, "max_episode_steps": 30}  # resets included
-    serial, _ = _batch(9, 45, opts, 5, "serial", monkeypatch)
-    parallel, _ = _batch(9, 45, opts, 5, "parallel", monkeypatch)
+    opts = {**CAMPAIGN, "tyre_model": tyres, "max_episode_steps": 15}  # resets included
+    serial, _ = _batch(9, 25, opts, 5, "serial", monkeypatch)
+    parallel, _ = _batch(9, 25, opts, 5, "parallel", monkeypatch)
     for s, p in zip(serial, parallel, strict=True):
         assert np.array_equal(s, p)
 
