@@ -171,24 +171,34 @@ def precheck(F, C, I):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _filter_out(c, x, ptr, idx, val, off, ch):  # pragma: no cover - compiled
-    acc = off[ch]
-    for q in range(ptr[ch], ptr[ch + 1]):
-        acc += val[q] * x[idx[q], c]
-    return acc
-
-
-@numba.njit(cache=True)
-def _filter_update(c, x, xn, noise, k, boff, blen, phi, sq):  # pragma: no cover - compiled
+def _filters(
+    lo, hi, x, xn, noise, k, boff, blen, phi, sq, ptr, idx, val, off, out
+):  # pragma: no cover
+    """One step of a shaping-filter bank for cars lo..hi-1: ``out[car, ch]`` = offset + C x
+    (then the state update), the arithmetic of ``fluctuation._advance`` for one step."""
+    for ch in range(ptr.size - 1):
+        base = off[ch]
+        for i in range(lo, hi):
+            out[i, ch] = base
+        for p in range(ptr[ch], ptr[ch + 1]):
+            v = val[p]
+            jx = idx[p]
+            for i in range(lo, hi):
+                out[i, ch] += v * x[jx, i]
     for b in range(boff.size):
         o = boff[b]
         m = blen[b]
         for r in range(m):
-            xn[o + r, c] = 0.0
+            for i in range(lo, hi):
+                xn[o + r, i] = 0.0
             for q in range(m):
-                xn[o + r, c] += phi[o + r, q] * x[o + q, c] + sq[o + r, q] * noise[c, k, o + q]
-    for i in range(x.shape[0]):
-        x[i, c] = xn[i, c]
+                a = phi[o + r, q]
+                w = sq[o + r, q]
+                for i in range(lo, hi):
+                    xn[o + r, i] += a * x[o + q, i] + w * noise[i, k, o + q]
+    for j in range(x.shape[0]):
+        for i in range(lo, hi):
+            x[j, i] = xn[j, i]
 
 
 def zoh_sparse(ad, bd, cc, dd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -272,6 +282,14 @@ def _inputs(lo, hi, action, st, co, it, fl, wk, tk):  # pragma: no cover - compi
     )
     grid, kappa = co[14], co[15]
     sc = co[25]
+    # the filter banks first, over the range with the cars innermost (as
+    # fluctuation._advance: the loops vectorise): wake -> coef, turbulence -> wind
+    if fl[H_HAS_WAKE]:
+        _filters(lo, hi, wx, wxn, wnoise, wk, wboff, wblen, wphi, wsq, wptr, widx, wval, woff,
+                 coef)  # fmt: skip
+    if fl[H_HAS_LAT] and fl[H_HAS_TURB]:
+        _filters(lo, hi, tx, txn, tnoise, tk, tboff, tblen, tphi, tsq, tptr, tidx, tval, toff,
+                 wind)  # fmt: skip
     finite = True
     for c in range(lo, hi):
         a = action[c, 0]
@@ -280,11 +298,7 @@ def _inputs(lo, hi, action, st, co, it, fl, wk, tk):  # pragma: no cover - compi
         if not fl[H_OPEN_LOOP]:
             steer[c] = a * sc[S_SCALE]
         u[c, pl.U_STEER] = steer[c]
-        if fl[H_HAS_WAKE]:
-            for ch in range(3):
-                coef[c, ch] = _filter_out(c, wx, wptr, widx, wval, woff, ch)
-            _filter_update(c, wx, wxn, wnoise, wk, wboff, wblen, wphi, wsq)
-        else:
+        if not fl[H_HAS_WAKE]:
             for ch in range(3):
                 coef[c, ch] = 0.0
         if fl[H_HAS_LAT]:
@@ -292,9 +306,8 @@ def _inputs(lo, hi, action, st, co, it, fl, wk, tk):  # pragma: no cover - compi
                 w0 = 0.0
                 w1 = 0.0
                 if fl[H_HAS_TURB]:
-                    w0 += _filter_out(c, tx, tptr, tidx, tval, toff, 0)
-                    w1 += _filter_out(c, tx, tptr, tidx, tval, toff, 1)
-                    _filter_update(c, tx, txn, tnoise, tk, tboff, tblen, tphi, tsq)
+                    w0 += wind[c, 0]
+                    w1 += wind[c, 1]
                 if fl[H_HAS_GUST]:
                     cos_ = fl[H_GUST_COS]
                     start, ramp, zone = sc[S_GSTART], sc[S_GRAMP], sc[S_GZONE]
