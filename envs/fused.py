@@ -30,7 +30,7 @@ import numba
 import numpy as np
 
 from aerohandling.vehicle import plant as pl
-from aerohandling.vehicle.plant import _rk4_one, derivatives
+from aerohandling.vehicle.plant import _rk4_one, _zoh_one, derivatives
 
 # status bits of a kernel call; the first four: nothing was changed, do the rare work and call
 # again; the last two: the step ran, raise as the plant does
@@ -44,10 +44,10 @@ STATE_FIELDS = (
 CONST_FIELDS = (
     "p", "ad", "bd", "cc", "dd", "y0", "wphi", "wsq", "wval", "woff", "tphi", "tsq", "tval",
     "toff", "grid", "kappa", "k1", "k2", "ge", "k1e", "k2e", "prev", "weights", "lo", "hi",
-    "sc", "zval",
+    "sc",
 )  # fmt: skip
 INT_FIELDS = ("steps", "wk", "tk", "wptr", "widx", "wboff", "wblen", "tptr", "tidx", "tboff",
-              "tblen", "zptr", "zidx")  # fmt: skip
+              "tblen")  # fmt: skip
 INT_SCALARS = (
     "n", "nobs", "npv", "wns", "wnb", "wmm", "wnout", "wnblk", "tns", "tnb", "tmm", "tnout",
     "tnblk", "rw", "ngrid", "nge", "has_wake", "has_lat", "has_turb", "has_gust", "gust_cos",
@@ -66,9 +66,9 @@ _POS = {k: i for i, k in enumerate(STATE_FIELDS + CONST_FIELDS + INT_FIELDS + IN
  O_WXN, O_WNOISE, O_TX, O_TXN, O_TNOISE, O_RZ, O_RS0) = (_POS[k] for k in STATE_FIELDS)  # fmt: skip
 (K_P, K_AD, K_BD, K_CC, K_DD, K_Y0, K_WPHI, K_WSQ, K_WVAL, K_WOFF, K_TPHI, K_TSQ, K_TVAL, K_TOFF,
  K_GRID, K_KAPPA, K_K1, K_K2, K_GE, K_K1E, K_K2E, K_PREV, K_WEIGHTS, K_LO, K_HI,
- K_SC, K_ZVAL) = (_POS[k] for k in CONST_FIELDS)  # fmt: skip
+ K_SC) = (_POS[k] for k in CONST_FIELDS)  # fmt: skip
 (J_STEPS, J_WK, J_TK, J_WPTR, J_WIDX, J_WBOFF, J_WBLEN, J_TPTR, J_TIDX, J_TBOFF,
- J_TBLEN, J_ZPTR, J_ZIDX) = (_POS[k] for k in INT_FIELDS)  # fmt: skip
+ J_TBLEN) = (_POS[k] for k in INT_FIELDS)  # fmt: skip
 (H_N, H_NOBS, H_NPV, H_WNS, H_WNB, H_WMM, H_WNOUT, H_WNBLK, H_TNS, H_TNB, H_TMM, H_TNOUT,
  H_TNBLK, H_RW, H_NGRID, H_NGE, H_HAS_WAKE, H_HAS_LAT, H_HAS_TURB, H_HAS_GUST, H_GUST_COS,
  H_LAG, H_SIN2B, H_HAS_ROAD, H_CURVED, H_PERIODIC, H_OPEN_LOOP, H_ZOH, H_ANGLE, H_NSUB,
@@ -139,13 +139,11 @@ def _views(F, C, I):  # pragma: no cover - compiled
         c1(K_KAPPA, ngrid), c1(K_K1, ngrid), c1(K_K2, ngrid), c1(K_GE, nge), c1(K_K1E, nge),
         c1(K_K2E, nge), c1(K_PREV, npv), c1(K_WEIGHTS, 5), c1(K_LO, nobs), c1(K_HI, nobs),
         C[I[K_SC] : I[K_SC] + len(FLOAT_SCALARS)],
-        C[I[K_ZVAL] : I[K_ZVAL] + I[I[J_ZPTR] + pl.N_X + pl.N_Y]],
     )  # fmt: skip
     it = (
         i1(J_STEPS, n), i1(J_WPTR, wnout + 1), i1(J_WIDX, I[I[J_WPTR] + wnout]),
         i1(J_WBOFF, wnblk), i1(J_WBLEN, wnblk), i1(J_TPTR, tnout + 1),
         i1(J_TIDX, I[I[J_TPTR] + tnout]), i1(J_TBOFF, tnblk), i1(J_TBLEN, tnblk),
-        i1(J_ZPTR, pl.N_X + pl.N_Y + 1), i1(J_ZIDX, I[I[J_ZPTR] + pl.N_X + pl.N_Y]),
     )  # fmt: skip
     return st, co, it
 
@@ -199,41 +197,6 @@ def _filters(
     for j in range(x.shape[0]):
         for i in range(lo, hi):
             x[j, i] = xn[j, i]
-
-
-def zoh_sparse(ad, bd, cc, dd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(val, ptr, idx): the exact-ZOH matrices [ad bd; cc dd] as compressed rows over the
-    columns (x, u), zeros dropped (31 % of the entries are not zero). The sum over a row's
-    non-zero entries in column order equals the dense sum bit for bit for finite states (an
-    exact zero term changes at most the sign of a zero sum)."""
-    m = np.vstack([np.hstack([ad, bd]), np.hstack([cc, dd])])
-    ptr, idx, val = [0], [], []
-    for row in m:
-        nz = np.flatnonzero(row)
-        idx.extend(nz)
-        val.extend(row[nz])
-        ptr.append(len(idx))
-    return np.array(val, float), np.array(ptr, np.int64), np.array(idx, np.int64)
-
-
-@numba.njit(cache=True)
-def _zoh_sparse(x, u, val, ptr, idx, y0, xn, y):  # pragma: no cover - compiled
-    """``vehicle.plant._zoh_one`` on the compressed rows of :func:`zoh_sparse`."""
-    nx = x.size
-    for i in range(nx):
-        acc = 0.0
-        for q in range(ptr[i], ptr[i + 1]):
-            j = idx[q]
-            acc += val[q] * (x[j] if j < nx else u[j - nx])
-        xn[i] = acc
-    for i in range(nx):
-        x[i] = xn[i]
-    for i in range(y.size):
-        acc = y0[i]
-        for q in range(ptr[nx + i], ptr[nx + i + 1]):
-            j = idx[q]
-            acc += val[q] * (x[j] if j < nx else u[j - nx])
-        y[i] = acc
 
 
 @numba.njit(cache=True)
@@ -372,12 +335,11 @@ def _advance(lo, hi, st, co, it, fl, obs, flags):  # pragma: no cover - compiled
     """Plant step, clock, observation, reward and flags of cars lo..hi-1 (steps 4-5); False
     if a state is not finite."""
     x, y, u, t, s, A, rew = st[0], st[1], st[2], st[3], st[4], st[5], st[7]
-    p, y0 = co[0], co[5]
+    p, ad, bd, cc, dd, y0 = co[0], co[1], co[2], co[3], co[4], co[5]
     grid0, k1_, k2_, ge, k1e, k2e, prev, w, olo, ohi = (
         co[14], co[16], co[17], co[18], co[19], co[20], co[21], co[22], co[23], co[24]
     )  # fmt: skip
     sc = co[25]
-    zval, zptr, zidx = co[26], it[9], it[10]
     steps = it[0]
     k1, k2, k3, k4 = np.empty(pl.N_X), np.empty(pl.N_X), np.empty(pl.N_X), np.empty(pl.N_X)
     xt, xn = np.empty(pl.N_X), np.empty(pl.N_X)
@@ -386,7 +348,7 @@ def _advance(lo, hi, st, co, it, fl, obs, flags):  # pragma: no cover - compiled
         if fl[H_ZOH]:
             if fl[H_ANGLE]:
                 x[c, pl.WSW] = u[c, pl.U_STEER]
-            _zoh_sparse(x[c], u[c], zval, zptr, zidx, y0, xn, y[c])
+            _zoh_one(x[c], u[c], ad, bd, cc, dd, y0, xn, y[c])
         else:
             _rk4_one(x[c], u[c], p[c], sc[S_DTP], fl[H_NSUB], k1, k2, k3, k4, xt, y[c])
             derivatives(x[c], u[c], p[c], k1, y[c])

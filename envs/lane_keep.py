@@ -291,7 +291,6 @@ class LaneKeepCore:
             zoh = tuple(np.zeros(sh) for sh in (
                 (pl.N_X, pl.N_X), (pl.N_X, pl.N_U), (pl.N_Y, pl.N_X), (pl.N_Y, pl.N_U), pl.N_Y
             ))  # fmt: skip
-        zval, zptr, zidx = fused.zoh_sparse(*zoh[:4])
         lane = self.lane
         ge, k1e, k2e = lane._lap2
         sc = dict.fromkeys(fused.FLOAT_SCALARS, 0.0)
@@ -323,10 +322,8 @@ class LaneKeepCore:
             "ge": ge, "k1e": k1e, "k2e": k2e, "prev": self.preview, "weights": self._weights,
             "lo": self.obs_low, "hi": self.obs_high,
             "sc": np.array([sc[k] for k in fused.FLOAT_SCALARS]),
-            "zval": zval,
         }  # fmt: skip
-        ints = {"header": np.zeros(fused.N_HEADER, np.int64), "steps": self.steps, **wi, **ti,
-                "zptr": zptr, "zidx": zidx}  # fmt: skip
+        ints = {"header": np.zeros(fused.N_HEADER, np.int64), "steps": self.steps, **wi, **ti}
         F, fv, fo = fused.pack(state, fused.STATE_FIELDS, np.float64)
         C, _, co = fused.pack(const, fused.CONST_FIELDS, np.float64)
         int_names = ("header",) + fused.INT_FIELDS
