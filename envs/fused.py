@@ -425,7 +425,9 @@ def step_serial(F, C, I, obs, flags, action):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, parallel=True)
 def step_parallel(F, C, I, obs, flags, action):  # pragma: no cover - compiled
-    """:func:`step_serial` with the cars spread over threads (bitwise the same)."""
+    """:func:`step_serial` with the cars spread over threads, bitwise the same. One parallel
+    region per step (each costs a fork and a join): a run of cars takes its inputs and then its
+    plant step, so on a non-finite input the other runs have stepped (serial: none has)."""
     status = precheck(F, C, I)
     if status:
         return status
@@ -434,15 +436,17 @@ def step_parallel(F, C, I, obs, flags, action):  # pragma: no cover - compiled
     wk, tk = I[I[J_WK]], I[I[J_TK]]
     fl = I
     chunks = min(n, CHUNKS)
-    bad = np.zeros(chunks, dtype=np.bool_)
+    bad = np.zeros(chunks, dtype=np.int64)
     for j in numba.prange(chunks):
-        bad[j] = not _inputs(j * n // chunks, (j + 1) * n // chunks, action, st, co, it, fl, wk, tk)
+        lo, hi = j * n // chunks, (j + 1) * n // chunks
+        if not _inputs(lo, hi, action, st, co, it, fl, wk, tk):
+            bad[j] = BAD_INPUT
+        elif not _advance(lo, hi, st, co, it, fl, obs, flags):
+            bad[j] = BAD_STATE
     if I[H_HAS_WAKE]:
         I[I[J_WK]] += 1
     if I[H_HAS_TURB]:
         I[I[J_TK]] += 1
-    if bad.any():
+    if (bad == BAD_INPUT).any():
         return BAD_INPUT
-    for j in numba.prange(chunks):
-        bad[j] = not _advance(j * n // chunks, (j + 1) * n // chunks, st, co, it, fl, obs, flags)
     return BAD_STATE if bad.any() else 0

@@ -449,7 +449,7 @@ class LaneKeepCore:
         """:meth:`step` without the copies: the core's own (obs, reward, [terminated,
         truncated]) buffers, overwritten by the next step (for the env shells)."""
         act = action if type(action) is np.ndarray else np.asarray(action)
-        if act.dtype != np.float64 and act.dtype != np.float32:
+        if act.dtype != np.float64:  # one compiled signature (float32 -> float64 is exact)
             act = act.astype(np.float64)
         if act.ndim != 2:
             act = act.reshape(self.n, -1)
