@@ -57,6 +57,7 @@ scenarios, which run on a wide test area), or instability (|r| > 1.5 rad/s,
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -139,7 +140,8 @@ def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
     the expected shape and dtype and what was got (values are not clipped here)."""
     if not (type(action) is np.ndarray and action.shape == shape and action.dtype.kind == "f"):
         action = _convert_action(action, shape)
-    if not np.isfinite(action).all():
+    # one value (the single env): a scalar test, ~1 us cheaper than the array reduction
+    if not (math.isfinite(action[0]) if shape == (1,) else np.isfinite(action).all()):
         at = tuple(int(i) for i in np.argwhere(~np.isfinite(action))[0])
         raise ValueError(
             f"action must be finite, got {float(action[at])} at index {at} of the action of "
