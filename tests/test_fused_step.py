@@ -93,3 +93,21 @@ def test_blocks_and_kernel_share_one_copy_of_the_state():
               core.aero.turbulence.bank._noise, core.road._z, core.t, core.s):  # fmt: skip
         assert a.base is core._F and a.flags.c_contiguous
     assert core.steps.base is core._I
+
+
+def test_a_pickled_env_steps_on_bitwise_like_the_original():
+    import pickle
+
+    from aerohandling.envs.lane_keep import LaneKeepEnv
+
+    env = LaneKeepEnv(**CAMPAIGN)
+    env.reset(seed=3)
+    for _ in range(21):  # mid noise block
+        env.step(np.full(1, 0.1, np.float32))
+    twin = pickle.loads(pickle.dumps(env))
+    assert twin.core.plant.x.base is twin.core._F  # one shared buffer again
+    for k in range(40):
+        a = np.full(1, 0.1 * np.sin(k), np.float32)
+        o1, r1, *_, i1 = env.step(a)
+        o2, r2, *_, i2 = twin.step(a)
+        assert np.array_equal(o1, o2) and r1 == r2 and np.array_equal(i1["state"], i2["state"])
