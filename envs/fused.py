@@ -32,6 +32,8 @@ import numpy as np
 from aerohandling.vehicle import plant as pl
 from aerohandling.vehicle.plant import _rk4_one, _zoh_one, derivatives
 
+from .scenarios import STEP_STEER_RAMP, STEP_STEER_START
+
 # status bits of a kernel call; the first four: nothing was changed, do the rare work and call
 # again; the last two: the step ran, raise as the plant does
 REFILL_WAKE, REFILL_TURB, ROAD_SHIFT, ROAD_BEHIND, BAD_INPUT, BAD_STATE = 1, 2, 4, 8, 16, 32
@@ -52,12 +54,12 @@ INT_SCALARS = (
     "n", "nobs", "npv", "wns", "wnb", "wmm", "wnout", "wnblk", "tns", "tnb", "tmm", "tnout",
     "tnblk", "rw", "ngrid", "nge", "has_wake", "has_lat", "has_turb", "has_gust", "gust_cos",
     "lag", "sin2b", "has_road", "curved", "periodic", "open_loop", "zoh", "angle", "nsub",
-    "limit",
+    "limit", "schedule",
 )  # fmt: skip
 FLOAT_SCALARS = (
     "dt", "speed", "sdt", "scale", "rx", "rz", "sc0", "sc1", "sc2", "laga", "lag1", "xref",
     "uair", "sl0", "sl1", "sl2", "gv", "gstart", "gramp", "gzone", "rsp", "wb", "tol", "ttol",
-    "lanel", "dtp",
+    "lanel", "dtp", "wamp", "ww", "samp", "sper",
 )  # fmt: skip
 
 # header layout of I: state offsets, const offsets, int-field offsets, int scalars
@@ -72,13 +74,15 @@ _POS = {k: i for i, k in enumerate(STATE_FIELDS + CONST_FIELDS + INT_FIELDS + IN
 (H_N, H_NOBS, H_NPV, H_WNS, H_WNB, H_WMM, H_WNOUT, H_WNBLK, H_TNS, H_TNB, H_TMM, H_TNOUT,
  H_TNBLK, H_RW, H_NGRID, H_NGE, H_HAS_WAKE, H_HAS_LAT, H_HAS_TURB, H_HAS_GUST, H_GUST_COS,
  H_LAG, H_SIN2B, H_HAS_ROAD, H_CURVED, H_PERIODIC, H_OPEN_LOOP, H_ZOH, H_ANGLE, H_NSUB,
- H_LIMIT) = (_POS[k] for k in INT_SCALARS)  # fmt: skip
+ H_LIMIT, H_SCHEDULE) = (_POS[k] for k in INT_SCALARS)  # fmt: skip
 N_HEADER = len(_POS)
 CHUNKS = 64  # contiguous runs of cars the parallel kernel hands to its threads
 (S_DT, S_SPEED, S_SDT, S_SCALE, S_RX, S_RZ, S_SC0, S_SC1, S_SC2, S_LAGA, S_LAG1, S_XREF, S_UAIR,
  S_SL0, S_SL1, S_SL2, S_GV, S_GSTART, S_GRAMP, S_GZONE, S_RSP, S_WB, S_TOL, S_TTOL, S_LANEL,
- S_DTP) = range(26)  # fmt: skip
-assert len(FLOAT_SCALARS) == S_DTP + 1
+ S_DTP, S_WAMP, S_WW, S_SAMP, S_SPER) = range(30)  # fmt: skip
+assert len(FLOAT_SCALARS) == S_SPER + 1
+#: open-loop schedules the kernel computes (``schedule``; others: Python fills ``steer``)
+WEAVE, STEP_STEER = 1, 2
 
 
 def pack(arrays: dict[str, np.ndarray], names: tuple[str, ...], dtype: type) -> tuple[
@@ -200,6 +204,17 @@ def _filters(
 
 
 @numba.njit(cache=True)
+def _step_angle(t, amplitude, period):  # pragma: no cover - compiled
+    """``scenarios.StepSteer.angle`` at one time ``t`` (s), the same arithmetic."""
+    k = np.floor((t - STEP_STEER_START) / period)
+    tau = t - STEP_STEER_START - k * period
+    level = amplitude * (1.0 if k % 2 == 0 else -1.0)
+    prev = 0.0 if k == 0 else -level
+    out = prev + (level - prev) * min(max(tau / STEP_STEER_RAMP, 0.0), 1.0)
+    return 0.0 if k < 0 else out
+
+
+@numba.njit(cache=True)
 def _ramp(v, cosine):  # pragma: no cover - compiled
     v = min(max(v, 0.0), 1.0)
     return 0.5 - 0.5 * np.cos(np.pi * v) if cosine else v
@@ -253,12 +268,20 @@ def _inputs(lo, hi, action, st, co, it, fl, wk, tk):  # pragma: no cover - compi
     if fl[H_HAS_LAT] and fl[H_HAS_TURB]:
         _filters(lo, hi, tx, txn, tnoise, tk, tboff, tblen, tphi, tsq, tptr, tidx, tval, toff,
                  wind)  # fmt: skip
+    t, dt = st[3], sc[S_DT]
     finite = True
     for c in range(lo, hi):
         a = action[c, 0]
         a = min(max(a, -1.0), 1.0)
         A[c] = a
-        if not fl[H_OPEN_LOOP]:
+        if fl[H_SCHEDULE] == WEAVE:  # as LaneKeepCore.steer_input
+            ww = sc[S_WW]
+            rate = sc[S_WAMP] * (np.sin(ww * (t[c] + dt)) - np.sin(ww * t[c]))
+            steer[c] = rate / dt
+        elif fl[H_SCHEDULE] == STEP_STEER:
+            amp, per = sc[S_SAMP], sc[S_SPER]
+            steer[c] = (_step_angle(t[c] + dt, amp, per) - _step_angle(t[c], amp, per)) / dt
+        elif not fl[H_OPEN_LOOP]:
             steer[c] = a * sc[S_SCALE]
         u[c, pl.U_STEER] = steer[c]
         if not fl[H_HAS_WAKE]:

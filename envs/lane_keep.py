@@ -313,6 +313,14 @@ class LaneKeepCore:
             sl = lat.config.slopes
             sc.update(xref=lat.config.body.x_ref.value, uair=lat.U, sl0=sl[0], sl1=sl[1],
                       sl2=sl[2])  # fmt: skip
+        # the weave and step-steer schedules run in the kernel; random steer fills steer here
+        self._schedule = 0
+        if self.cfg.scenario == "weave":
+            self._schedule = fused.WEAVE
+            sc.update(wamp=self._weave_amp, ww=2 * np.pi * self.cfg.weave_frequency)
+        elif self._steps is not None:
+            self._schedule = fused.STEP_STEER
+            sc.update(samp=self._steps.amplitude, sper=self._steps.period)
         if a.gust is not None:
             g = a.gust
             sc.update(gv=g.velocity, gstart=g.start, gramp=g.ramp_length, gzone=g.zone_length)
@@ -343,6 +351,7 @@ class LaneKeepCore:
             "sin2b": lat is not None and lat.config.shape == "sin2b",
             "has_road": road is not None, "curved": not lane.is_straight,
             "periodic": lane.periodic, "open_loop": self.open_loop,
+            "schedule": self._schedule,
             "zoh": plant.integrator == "zoh", "angle": plant.options.steering_mode == "angle",
             "nsub": plant.options.substeps, "limit": self.cfg.max_episode_steps or 0,
         }  # fmt: skip
@@ -457,7 +466,7 @@ class LaneKeepCore:
             act = act.reshape(self.n, -1)
         if not act.flags.c_contiguous:
             act = np.ascontiguousarray(act)
-        if self.open_loop:
+        if self.open_loop and not self._schedule:
             self._steer[:] = self.steer_input(act)[0]
         kernel = fused.step_parallel if self.n > 1 and _use_parallel(self.n) else fused.step_serial
         F, C, I, obs, flags = self._F, self._C, self._I, self._obs, self._flags
