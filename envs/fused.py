@@ -4,8 +4,9 @@ compiled call.
 Per car and step, in the order (and with the arithmetic) of the composed blocks it replaces,
 so a fused run is bitwise equal to the block-by-block one (tests/data/lane_keep_reference.npz):
 
-1. the clipped action and the steering input (closed loop: ``action * scale``; open loop: the
-   schedule, computed in Python beforehand);
+1. the clipped action and the steering input (closed loop: ``action * scale``; the weave and
+   step-steer schedules of ``LaneKeepCore.steer_input``; random steer's multisine is computed
+   in Python beforehand);
 2. the wake fluctuation coefficients (shaping-filter output, then state update:
    ``aerohandling.aero_models.fluctuation._advance``), Dryden turbulence likewise, the gust of
    ``CrosswindGust.lateral_wind``, the wind rotated into the car frame, the admittance lag and
