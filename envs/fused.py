@@ -31,7 +31,7 @@ import numba
 import numpy as np
 
 from aerohandling.vehicle import plant as pl
-from aerohandling.vehicle.plant import _rk4_one, _zoh_one, derivatives
+from aerohandling.vehicle.plant import _rk4_one, _zoh_one, derivatives, zoh_block
 
 from .scenarios import STEP_STEER_RAMP, STEP_STEER_START
 
@@ -77,7 +77,6 @@ _POS = {k: i for i, k in enumerate(STATE_FIELDS + CONST_FIELDS + INT_FIELDS + IN
  H_LAG, H_SIN2B, H_HAS_ROAD, H_CURVED, H_PERIODIC, H_OPEN_LOOP, H_ZOH, H_ANGLE, H_NSUB,
  H_LIMIT, H_SCHEDULE) = (_POS[k] for k in INT_SCALARS)  # fmt: skip
 N_HEADER = len(_POS)
-CHUNKS = 64  # contiguous runs of cars the parallel kernel hands to its threads
 (S_DT, S_SPEED, S_SDT, S_SCALE, S_RX, S_RZ, S_SC0, S_SC1, S_SC2, S_LAGA, S_LAG1, S_XREF, S_UAIR,
  S_SL0, S_SL1, S_SL2, S_GV, S_GSTART, S_GRAMP, S_GZONE, S_RSP, S_WB, S_TOL, S_TTOL, S_LANEL,
  S_DTP, S_WAMP, S_WW, S_SAMP, S_SPER) = range(30)  # fmt: skip
@@ -355,7 +354,16 @@ def _inputs(lo, hi, action, st, co, it, fl, wk, tk):  # pragma: no cover - compi
 
 
 @numba.njit(cache=True)
-def _advance(lo, hi, st, co, it, fl, obs, flags):  # pragma: no cover - compiled
+def _zoh_pattern(co, fl, n):  # pragma: no cover - compiled
+    """The ZOH block pattern (plant.zoh_pattern) where the blocked ZOH runs, else empty (it
+    costs ~1 us a call: a single env keeps the per-car kernel)."""
+    if fl[H_ZOH] and n >= pl.ZOH_BLOCK_MIN:
+        return pl.zoh_pattern(co[1], co[2], co[3], co[4], co[5])
+    return np.empty(0, np.int64), np.empty(0, np.int64), np.empty(0)
+
+
+@numba.njit(cache=True)
+def _advance(lo, hi, st, co, it, fl, obs, flags, zp):  # pragma: no cover - compiled
     """Plant step, clock, observation, reward and flags of cars lo..hi-1 (steps 4-5); False
     if a state is not finite."""
     x, y, u, t, s, A, rew = st[0], st[1], st[2], st[3], st[4], st[5], st[7]
@@ -368,62 +376,77 @@ def _advance(lo, hi, st, co, it, fl, obs, flags):  # pragma: no cover - compiled
     k1, k2, k3, k4 = np.empty(pl.N_X), np.empty(pl.N_X), np.empty(pl.N_X), np.empty(pl.N_X)
     xt, xn = np.empty(pl.N_X), np.empty(pl.N_X)
     finite = True
-    for c in range(lo, hi):
-        if fl[H_ZOH]:
+    # exact ZOH over blocks of cars (plant.zoh_block, bitwise _zoh_one per car) from
+    # ZOH_BLOCK_MIN cars on; then the rest of each car of the block
+    ptr, col, val = zp
+    blocked = fl[H_ZOH] and hi - lo >= pl.ZOH_BLOCK_MIN and ptr.size > 0
+    zs, acc = pl.zoh_scratch() if blocked else (np.empty((0, 0)), np.empty(0))
+    step = pl.ZOH_BLOCK if blocked else hi - lo
+    for b0 in range(lo, hi, max(step, 1)):
+        b1 = min(b0 + step, hi)
+        if blocked:
             if fl[H_ANGLE]:
-                x[c, pl.WSW] = u[c, pl.U_STEER]
-            _zoh_one(x[c], u[c], ad, bd, cc, dd, y0, xn, y[c])
-        else:
-            _rk4_one(x[c], u[c], p[c], sc[S_DTP], fl[H_NSUB], k1, k2, k3, k4, xt, y[c])
-            derivatives(x[c], u[c], p[c], k1, y[c])
-        t[c] += sc[S_DT]
-        s[c] += sc[S_SDT]
-        steps[c] += 1
-        # observation (as lane_keep._observe_reward, float32 rounding included)
-        yy, psi, r = x[c, pl.Y], x[c, pl.PSI], x[c, pl.R]
-        obs[c, 0] = yy
-        obs[c, 1] = psi
-        obs[c, 2] = r
-        obs[c, 3] = y[c, pl.O_AY]
-        obs[c, 4] = x[c, pl.TSW]
-        obs[c, 5] = y[c, pl.O_TSW]
-        obs[c, 6] = sc[S_SPEED]
-        sk = s[c]
-        grid, tk1, tk2 = grid0, k1_, k2_
-        here1 = 0.0
-        here2 = 0.0
-        if fl[H_CURVED]:
-            if fl[H_PERIODIC]:
-                grid, tk1, tk2 = ge, k1e, k2e
-                sk = np.mod(sk, sc[S_LANEL])
-            here2 = np.interp(sk, grid, tk2)
-            here1 = np.interp(sk, grid, tk1)
-        for k in range(prev.size):
-            ahead = 0.0
+                for c in range(b0, b1):
+                    x[c, pl.WSW] = u[c, pl.U_STEER]
+            zoh_block(x, u, b0, b1, ptr, col, val, y0, y, zs, acc)
+        for c in range(b0, b1):
+            if not fl[H_ZOH]:
+                _rk4_one(x[c], u[c], p[c], sc[S_DTP], fl[H_NSUB], k1, k2, k3, k4, xt, y[c])
+                derivatives(x[c], u[c], p[c], k1, y[c])
+            elif not blocked:
+                if fl[H_ANGLE]:
+                    x[c, pl.WSW] = u[c, pl.U_STEER]
+                _zoh_one(x[c], u[c], ad, bd, cc, dd, y0, xn, y[c])
+            t[c] += sc[S_DT]
+            s[c] += sc[S_SDT]
+            steps[c] += 1
+            # observation (as lane_keep._observe_reward, float32 rounding included)
+            yy, psi, r = x[c, pl.Y], x[c, pl.PSI], x[c, pl.R]
+            obs[c, 0] = yy
+            obs[c, 1] = psi
+            obs[c, 2] = r
+            obs[c, 3] = y[c, pl.O_AY]
+            obs[c, 4] = x[c, pl.TSW]
+            obs[c, 5] = y[c, pl.O_TSW]
+            obs[c, 6] = sc[S_SPEED]
+            sk = s[c]
+            grid, tk1, tk2 = grid0, k1_, k2_
+            here1 = 0.0
+            here2 = 0.0
             if fl[H_CURVED]:
-                ahead = np.interp(sk + prev[k], grid, tk2) - here2 - prev[k] * here1
-            obs[c, 7 + k] = -yy - psi * prev[k] + ahead
-        for i in range(obs.shape[1]):
-            v = obs[c, i]
-            if not np.isfinite(v):
-                v = 0.0
-            obs[c, i] = min(max(v, olo[i]), ohi[i])
-        tol = sc[S_TOL]
-        t_sw = y[c, pl.O_TSW]
-        a = A[c]
-        rew[c] = (
-            w[0] - w[1] * (yy / tol) ** 2 - w[2] * (psi / 0.05) ** 2
-            - w[3] * (t_sw / 5.0) ** 2 - w[4] * a * a
-        )  # fmt: skip
-        ok = True
-        for i in range(x.shape[1]):
-            if not np.isfinite(x[c, i]):
-                ok = False
-        term = (abs(yy) > sc[S_TTOL]) or (abs(r) > 1.5) or (abs(y[c, pl.O_BETA]) > 0.3) or not ok
-        flags[0, c] = term
-        limit = fl[H_LIMIT]
-        flags[1, c] = (limit > 0) and (steps[c] >= limit) and not term
-        finite &= ok
+                if fl[H_PERIODIC]:
+                    grid, tk1, tk2 = ge, k1e, k2e
+                    sk = np.mod(sk, sc[S_LANEL])
+                here2 = np.interp(sk, grid, tk2)
+                here1 = np.interp(sk, grid, tk1)
+            for k in range(prev.size):
+                ahead = 0.0
+                if fl[H_CURVED]:
+                    ahead = np.interp(sk + prev[k], grid, tk2) - here2 - prev[k] * here1
+                obs[c, 7 + k] = -yy - psi * prev[k] + ahead
+            for i in range(obs.shape[1]):
+                v = obs[c, i]
+                if not np.isfinite(v):
+                    v = 0.0
+                obs[c, i] = min(max(v, olo[i]), ohi[i])
+            tol = sc[S_TOL]
+            t_sw = y[c, pl.O_TSW]
+            a = A[c]
+            rew[c] = (
+                w[0] - w[1] * (yy / tol) ** 2 - w[2] * (psi / 0.05) ** 2
+                - w[3] * (t_sw / 5.0) ** 2 - w[4] * a * a
+            )  # fmt: skip
+            ok = True
+            for i in range(x.shape[1]):
+                if not np.isfinite(x[c, i]):
+                    ok = False
+            term = (
+                (abs(yy) > sc[S_TTOL]) or (abs(r) > 1.5) or (abs(y[c, pl.O_BETA]) > 0.3) or not ok
+            )
+            flags[0, c] = term
+            limit = fl[H_LIMIT]
+            flags[1, c] = (limit > 0) and (steps[c] >= limit) and not term
+            finite &= ok
     return finite
 
 
@@ -444,7 +467,8 @@ def step_serial(F, C, I, obs, flags, action):  # pragma: no cover - compiled
         I[I[J_TK]] += 1
     if not ok:
         return BAD_INPUT
-    return 0 if _advance(0, n, st, co, it, fl, obs, flags) else BAD_STATE
+    zp = _zoh_pattern(co, fl, n)
+    return 0 if _advance(0, n, st, co, it, fl, obs, flags, zp) else BAD_STATE
 
 
 @numba.njit(cache=True, parallel=True)
@@ -459,13 +483,14 @@ def step_parallel(F, C, I, obs, flags, action):  # pragma: no cover - compiled
     n = I[H_N]
     wk, tk = I[I[J_WK]], I[I[J_TK]]
     fl = I
-    chunks = min(n, CHUNKS)
+    zp = _zoh_pattern(co, fl, n)
+    chunks = pl.parallel_chunks(n)
     bad = np.zeros(chunks, dtype=np.int64)
     for j in numba.prange(chunks):
         lo, hi = j * n // chunks, (j + 1) * n // chunks
         if not _inputs(lo, hi, action, st, co, it, fl, wk, tk):
             bad[j] = BAD_INPUT
-        elif not _advance(lo, hi, st, co, it, fl, obs, flags):
+        elif not _advance(lo, hi, st, co, it, fl, obs, flags, zp):
             bad[j] = BAD_STATE
     if I[H_HAS_WAKE]:
         I[I[J_WK]] += 1

@@ -398,23 +398,25 @@ def _rk4_one(x, u, p, dt, n_sub, k1, k2, k3, k4, xt, yk):
 
 
 @numba.njit(cache=True)
-def _step_rk4_serial(X, Uin, P, dt, n_sub, Y):
-    n = X.shape[0]
+def _rk4_range(X, Uin, P, dt, n_sub, Y, lo, hi):
     k1, k2, k3, k4 = np.empty(N_X), np.empty(N_X), np.empty(N_X), np.empty(N_X)
     xt = np.empty(N_X)
-    for c in range(n):
+    for c in range(lo, hi):
         _rk4_one(X[c], Uin[c], P[c], dt, n_sub, k1, k2, k3, k4, xt, Y[c])
         derivatives(X[c], Uin[c], P[c], k1, Y[c])
+
+
+@numba.njit(cache=True)
+def _step_rk4_serial(X, Uin, P, dt, n_sub, Y):
+    _rk4_range(X, Uin, P, dt, n_sub, Y, 0, X.shape[0])
 
 
 @numba.njit(cache=True, parallel=True)
 def _step_rk4_parallel(X, Uin, P, dt, n_sub, Y):
     n = X.shape[0]
-    for c in numba.prange(n):
-        k1, k2, k3, k4 = np.empty(N_X), np.empty(N_X), np.empty(N_X), np.empty(N_X)
-        xt = np.empty(N_X)
-        _rk4_one(X[c], Uin[c], P[c], dt, n_sub, k1, k2, k3, k4, xt, Y[c])
-        derivatives(X[c], Uin[c], P[c], k1, Y[c])
+    chunks = parallel_chunks(n)
+    for j in numba.prange(chunks):
+        _rk4_range(X, Uin, P, dt, n_sub, Y, j * n // chunks, (j + 1) * n // chunks)
 
 
 @numba.njit(cache=True)
@@ -437,18 +439,119 @@ def _zoh_one(x, u, ad, bd, cc, dd, y0, xn, y):
         y[i] = s
 
 
+# Exact ZOH over a block of cars, the cars innermost: each car's sums keep the order of
+# _zoh_one (LLVM vectorises across cars without reassociating, so each car's bits are the
+# same) and skip exact-zero coefficients (257 of 899 entries are non-zero). Skipping is exact
+# for finite states: a skipped term is 0 * x = +0.0 or -0.0, and an accumulator that starts at
+# +0.0 is never -0.0 (a sum is -0.0 only when both terms are), so adding the term leaves it
+# unchanged. An output row whose constant y0 is -0.0 keeps every term.
+ZOH_BLOCK = 64  # cars per block (measured: 8: 164, 16: 109, 32: 86, 64: 74 ns per car)
+ZOH_BLOCK_MIN = 8  # below this many cars the per-car kernel (the pattern costs ~1 us a call)
+_ZR = 2 * N_X + N_U  # rows of the block scratch: old state, input, new state
+
+
+@numba.njit(cache=True)
+def zoh_pattern(ad, bd, cc, dd, y0):
+    """The non-zero terms of the ZOH sums in _zoh_one's order: row pointers (N_X + N_Y + 1,),
+    columns into the block scratch (old x, u, new x) and coefficients."""
+    ptr = np.empty(N_X + N_Y + 1, np.int64)
+    col = np.empty((N_X + N_Y) * (N_X + N_U), np.int64)
+    val = np.empty((N_X + N_Y) * (N_X + N_U))
+    k = 0
+    for i in range(N_X):
+        ptr[i] = k
+        for j in range(N_X):
+            if ad[i, j] != 0.0:
+                col[k], val[k] = j, ad[i, j]
+                k += 1
+        for j in range(N_U):
+            if bd[i, j] != 0.0:
+                col[k], val[k] = N_X + j, bd[i, j]
+                k += 1
+    for i in range(N_Y):
+        ptr[N_X + i] = k
+        dense = np.signbit(y0[i])
+        for j in range(N_X):
+            if dense or cc[i, j] != 0.0:
+                col[k], val[k] = N_X + N_U + j, cc[i, j]
+                k += 1
+        for j in range(N_U):
+            if dense or dd[i, j] != 0.0:
+                col[k], val[k] = N_X + j, dd[i, j]
+                k += 1
+    ptr[N_X + N_Y] = k
+    return ptr, col, val
+
+
+@numba.njit(cache=True)
+def zoh_scratch():
+    """Scratch of one :func:`zoh_block` caller: (block rows, acc)."""
+    return np.empty((_ZR, ZOH_BLOCK)), np.empty(ZOH_BLOCK)
+
+
+@numba.njit(cache=True)
+def zoh_block(X, Uin, lo, hi, ptr, col, val, y0, Y, Z, acc):
+    """Exact-ZOH step of cars lo..hi-1 (hi - lo <= ZOH_BLOCK), bitwise _zoh_one per car."""
+    nb = hi - lo
+    for b in range(nb):
+        for j in range(N_X):
+            Z[j, b] = X[lo + b, j]
+        for j in range(N_U):
+            Z[N_X + j, b] = Uin[lo + b, j]
+    for i in range(N_X + N_Y):
+        s0 = 0.0 if i < N_X else y0[i - N_X]
+        for b in range(nb):
+            acc[b] = s0
+        for k in range(ptr[i], ptr[i + 1]):
+            v = val[k]
+            zr = Z[col[k]]
+            for b in range(nb):
+                acc[b] += v * zr[b]
+        if i < N_X:
+            for b in range(nb):
+                Z[N_X + N_U + i, b] = acc[b]
+        else:
+            for b in range(nb):
+                Y[lo + b, i - N_X] = acc[b]
+    for b in range(nb):
+        for j in range(N_X):
+            X[lo + b, j] = Z[N_X + N_U + j, b]
+
+
+@numba.njit(cache=True)
+def _zoh_range(X, Uin, lo, hi, ad, bd, cc, dd, y0, Y, ptr, col, val):
+    if hi - lo < ZOH_BLOCK_MIN:
+        xn = np.empty(N_X)
+        for c in range(lo, hi):
+            _zoh_one(X[c], Uin[c], ad, bd, cc, dd, y0, xn, Y[c])
+        return
+    Z, acc = zoh_scratch()
+    for b0 in range(lo, hi, ZOH_BLOCK):
+        zoh_block(X, Uin, b0, min(b0 + ZOH_BLOCK, hi), ptr, col, val, y0, Y, Z, acc)
+
+
 @numba.njit(cache=True)
 def _step_zoh_serial(X, Uin, ad, bd, cc, dd, y0, Y):
-    xn = np.empty(N_X)
-    for c in range(X.shape[0]):
-        _zoh_one(X[c], Uin[c], ad, bd, cc, dd, y0, xn, Y[c])
+    ptr, col, val = zoh_pattern(ad, bd, cc, dd, y0)
+    _zoh_range(X, Uin, 0, X.shape[0], ad, bd, cc, dd, y0, Y, ptr, col, val)
+
+
+@numba.njit(cache=True)
+def parallel_chunks(n):
+    """Contiguous runs of cars a parallel kernel hands out (numba's static schedule gives each
+    thread a contiguous range of them): whole ZOH blocks, at least 2 runs. (A kernel that asks
+    numba.get_num_threads() cannot be cached.)"""
+    return min(n, max(2, (n + ZOH_BLOCK - 1) // ZOH_BLOCK))
 
 
 @numba.njit(cache=True, parallel=True)
 def _step_zoh_parallel(X, Uin, ad, bd, cc, dd, y0, Y):
-    for c in numba.prange(X.shape[0]):
-        xn = np.empty(N_X)
-        _zoh_one(X[c], Uin[c], ad, bd, cc, dd, y0, xn, Y[c])
+    n = X.shape[0]
+    ptr, col, val = zoh_pattern(ad, bd, cc, dd, y0)
+    chunks = parallel_chunks(n)
+    for j in numba.prange(chunks):
+        lo, hi = j * n // chunks, (j + 1) * n // chunks
+        _zoh_range(X, Uin, lo, hi, ad, bd, cc, dd, y0, Y, ptr, col, val)
 
 
 @numba.njit(cache=True)
