@@ -14,8 +14,10 @@ and the parallel kernel each and the one ``use_parallel`` picks.
 Targets (issue 16): campaign setup <= 30 us/step, >= 10x highway-env like for like;
 N = 1024 >= 5 M vehicle-steps/s linear, >= 1 M MF.
 
-Run: python benchmarks/bench_env.py [--repeats 7] [--no-record]   (alone on the machine);
-records section ``env`` of benchmarks/results/performance.json.
+Run: python benchmarks/bench_env.py [--repeats 7] [--no-record] [--vector-only]   (alone on
+the machine); records section ``env`` of benchmarks/results/performance.json (not with
+``--vector-only``, which prints the vector rows only, with the car resets per step they
+include: a reset runs in Python, ~0.25 ms per car).
 """
 
 from __future__ import annotations
@@ -109,9 +111,11 @@ def single_rows(steps: int, hw_steps: int, repeats: int) -> dict[str, dict]:
     return out
 
 
-def vector_rate(n: int, steps: int, repeats: int, kernel: str | None, **opts) -> float:
+def vector_rate(
+    n: int, steps: int, repeats: int, kernel: str | None, resets: list | None = None, **opts
+) -> float:
     """Vehicle-steps/s of the vector env; ``kernel``: force 'serial' or 'parallel' (None: as
-    ``use_parallel`` picks)."""
+    ``use_parallel`` picks); ``resets`` (a list) gets the car resets per step of the runs."""
     saved = lane_keep._use_parallel
     if kernel is not None:
         lane_keep._use_parallel = lambda _n: kernel == "parallel"
@@ -120,15 +124,33 @@ def vector_rate(n: int, steps: int, repeats: int, kernel: str | None, **opts) ->
         venv.reset(seed=0)
         a = np.random.default_rng(0).uniform(-0.02, 0.02, (n, 1)).astype(np.float32)
         venv.step(a)
-        ts = []
+        ts, done = [], 0
         for _ in range(repeats):
             t0 = time.perf_counter()
             for _ in range(steps):
-                venv.step(a)
+                _, _, term, trunc, _ = venv.step(a)
+                done += int(np.count_nonzero(term | trunc))
             ts.append(time.perf_counter() - t0)
+        if resets is not None:
+            resets.append(done / (steps * repeats))
     finally:
         lane_keep._use_parallel = saved
     return n * steps / float(np.median(ts))
+
+
+def vector_rows(repeats: int) -> dict[str, float]:
+    """The N = 1024 rows (M vehicle-steps/s), printed."""
+    vec, resets = {}, {}
+    for tyres, steps in (("linear", 100), ("magic_formula", 30)):
+        for kernel in ("serial", "parallel", None):
+            per_step: list[float] = []
+            rate = vector_rate(1024, steps, repeats, kernel, per_step, tyre_model=tyres)
+            vec[f"{tyres}/{kernel or 'default'}"] = rate / 1e6
+            resets[f"{tyres}/{kernel or 'default'}"] = per_step[0]
+    print("vector env N = 1024, M vehicle-steps/s (targets: linear >= 5, MF >= 1)")
+    for key, val in vec.items():
+        print(f"  {key:<28} {val:8.2f}   ({resets[key]:.2f} car resets per step)")
+    return vec
 
 
 def main() -> None:
@@ -137,9 +159,14 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=3000, help="steps per run of our env")
     ap.add_argument("--hw-steps", type=int, default=300, help="steps per run of highway-env")
     ap.add_argument("--no-record", action="store_true", help="print only")
+    ap.add_argument("--vector-only", action="store_true", help="only the vector rows (print)")
     args = ap.parse_args()
     load_start = os.getloadavg()
     r = args.repeats
+    if args.vector_only:
+        vector_rows(r)
+        print(f"load average at start / end: {load_start[0]:.2f} / {os.getloadavg()[0]:.2f}")
+        return
     single = single_rows(args.steps, args.hw_steps, r)
     print(f"load average at start: {load_start[0]:.2f}")
     print(f"{'single env via gymnasium.make':<34} {'source':<12} {'us/step':>9} {'steps/s':>9} "
@@ -155,16 +182,8 @@ def main() -> None:
               f"{row.get('ratio_steps', float('nan')):6.2f} {row['sim_s_per_wall_s']:8.1f} "
               f"{row.get('ratio_sim_time', float('nan')):6.2f} "
               f"{row['resets_per_run']:>6}")  # fmt: skip
-    vec = {}
-    for tyres, steps in (("linear", 100), ("magic_formula", 30)):
-        for kernel in ("serial", "parallel", None):
-            rate = vector_rate(1024, steps, r, kernel, tyre_model=tyres)
-            vec[f"{tyres}/{kernel or 'default'}"] = rate / 1e6
-    figures["vector_n1024_M_vehicle_steps_per_s"] = vec
+    figures["vector_n1024_M_vehicle_steps_per_s"] = vector_rows(r)
     figures["use_parallel_1024"] = bool(lane_keep._use_parallel(1024))
-    print("vector env N = 1024, M vehicle-steps/s (targets: linear >= 5, MF >= 1)")
-    for key, val in vec.items():
-        print(f"  {key:<28} {val:8.2f}")
     if not args.no_record:
         print("recorded", record("env", figures, load_start))
 
