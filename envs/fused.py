@@ -31,7 +31,7 @@ import numba
 import numpy as np
 
 from aerohandling.vehicle import plant as pl
-from aerohandling.vehicle.plant import _rk4_one, _zoh_one, derivatives, zoh_block
+from aerohandling.vehicle.plant import _derivatives, _rk4_one, _zoh_one, zoh_block
 
 from .scenarios import STEP_STEER_RAMP, STEP_STEER_START
 
@@ -177,27 +177,40 @@ def _filters(
     lo, hi, x, xn, noise, k, boff, blen, phi, sq, ptr, idx, val, off, out
 ):  # pragma: no cover
     """One step of a shaping-filter bank for cars lo..hi-1: ``out[car, ch]`` = offset + C x
-    (then the state update), the arithmetic of ``fluctuation._advance`` for one step."""
+    (then the state update), the arithmetic of ``fluctuation._advance`` for one step. This
+    step's noise and the outputs go through contiguous per-car rows (``noise`` is car-major,
+    ``out`` (N, channels)), so the loops over cars vectorise; the sums keep their order."""
+    m_cars = hi - lo
+    nz = np.empty((x.shape[0], m_cars))
+    for i in range(lo, hi):
+        for j in range(x.shape[0]):
+            nz[j, i - lo] = noise[i, k, j]
+    acc = np.empty(m_cars)
     for ch in range(ptr.size - 1):
         base = off[ch]
-        for i in range(lo, hi):
-            out[i, ch] = base
+        for i in range(m_cars):
+            acc[i] = base
         for p in range(ptr[ch], ptr[ch + 1]):
             v = val[p]
-            jx = idx[p]
-            for i in range(lo, hi):
-                out[i, ch] += v * x[jx, i]
+            xr = x[idx[p]]
+            for i in range(m_cars):
+                acc[i] += v * xr[lo + i]
+        for i in range(m_cars):
+            out[lo + i, ch] = acc[i]
     for b in range(boff.size):
         o = boff[b]
         m = blen[b]
         for r in range(m):
+            xr = xn[o + r]
             for i in range(lo, hi):
-                xn[o + r, i] = 0.0
+                xr[i] = 0.0
             for q in range(m):
                 a = phi[o + r, q]
                 w = sq[o + r, q]
-                for i in range(lo, hi):
-                    xn[o + r, i] += a * x[o + q, i] + w * noise[i, k, o + q]
+                xq = x[o + q]
+                nq = nz[o + q]
+                for i in range(m_cars):
+                    xr[lo + i] += a * xq[lo + i] + w * nq[i]
     for j in range(x.shape[0]):
         for i in range(lo, hi):
             x[j, i] = xn[j, i]
@@ -391,8 +404,8 @@ def _advance(lo, hi, st, co, it, fl, obs, flags, zp):  # pragma: no cover - comp
             zoh_block(x, u, b0, b1, ptr, col, val, y0, y, zs, acc)
         for c in range(b0, b1):
             if not fl[H_ZOH]:
-                _rk4_one(x[c], u[c], p[c], sc[S_DTP], fl[H_NSUB], k1, k2, k3, k4, xt, y[c])
-                derivatives(x[c], u[c], p[c], k1, y[c])
+                held = _rk4_one(x[c], u[c], p[c], sc[S_DTP], fl[H_NSUB], k1, k2, k3, k4, xt, y[c])
+                _derivatives(x[c], u[c], p[c], k1, y[c], held[0], held[1])
             elif not blocked:
                 if fl[H_ANGLE]:
                     x[c, pl.WSW] = u[c, pl.U_STEER]

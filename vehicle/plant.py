@@ -255,15 +255,17 @@ def pack_parameters(
 
 
 @numba.njit(cache=True, inline="always")
-def _tyre_force(alpha: float, fz: float, c_nom: float, fz_nom: float, p: np.ndarray) -> float:
-    """Lateral force of one tyre (N): Magic Formula with load-dependent cornering stiffness."""
+def _tyre_force(
+    alpha: float, fz: float, c_nom: float, fz_nom: float, p: np.ndarray, kx: float
+) -> float:
+    """Lateral force of one tyre (N): Magic Formula with load-dependent cornering stiffness;
+    ``kx`` from :func:`_held_terms`."""
     if fz <= 0.0:
         return 0.0
     # load sensitivity C(Fz) ~ sin(2 atan(Fz / (c2 Fz0))), written as 2x / (1 + x^2)
     c2 = p[P_C2]
     xr = fz / (c2 * fz_nom)
-    x1 = 1.0 / c2
-    c_alpha = c_nom * (xr / (1.0 + xr * xr)) * ((1.0 + x1 * x1) / x1)
+    c_alpha = c_nom * (xr / (1.0 + xr * xr)) * kx
     d = p[P_MU] * fz
     cc = p[P_MFC]
     bb = c_alpha / (cc * d)
@@ -271,9 +273,32 @@ def _tyre_force(alpha: float, fz: float, c_nom: float, fz_nom: float, p: np.ndar
     return d * np.sin(cc * np.arctan(ba - p[P_MFE] * (ba - np.arctan(ba))))
 
 
+@numba.njit(cache=True, inline="always")
+def _held_terms(u: np.ndarray, p: np.ndarray) -> tuple[float, float]:
+    """The terms of :func:`derivatives` that depend on the parameters and the held input only,
+    computed once per step instead of once per RK4 stage (the same operations, so the same
+    bits): the load-sensitivity factor (1 + x1^2) / x1 with x1 = 1 / c2 (nonlinear tyres),
+    and in angle mode the column friction at the commanded rate, N m."""
+    kx = 0.0
+    if p[P_NONLIN] > 0.5:
+        x1 = 1.0 / p[P_C2]
+        kx = (1.0 + x1 * x1) / x1
+    fric = 0.0
+    if not p[P_TORQUE] > 0.5:
+        fric = p[P_FCSW] * np.tanh(u[U_STEER] / p[P_EPSW])
+    return kx, fric
+
+
 @numba.njit(cache=True)
 def derivatives(x: np.ndarray, u: np.ndarray, p: np.ndarray, dx: np.ndarray, y: np.ndarray) -> None:
     """Time derivative ``dx`` (N_X,) and outputs ``y`` (N_Y,) of one car at state ``x``."""
+    kx, fric = _held_terms(u, p)
+    _derivatives(x, u, p, dx, y, kx, fric)
+
+
+@numba.njit(cache=True)
+def _derivatives(x, u, p, dx, y, kx, fric):
+    """:func:`derivatives` with the :func:`_held_terms` given."""
     U = p[P_SPEED]
     vy, r, phi, pr = x[VY], x[R], x[PHI], x[P]
     ratio = p[P_RATIO]
@@ -300,11 +325,11 @@ def derivatives(x: np.ndarray, u: np.ndarray, p: np.ndarray, dx: np.ndarray, y: 
         dfz_r = (p[P_KPHIR] * phi + p[P_CPHIR] * pr + p[P_HRCR] * fyr_lin) / p[P_TR]
         cfn, crn = 0.5 * p[P_CF], 0.5 * p[P_CR]
         fzf_n, fzr_n = 0.5 * p[P_FZF0], 0.5 * p[P_FZR0]
-        fyf = _tyre_force(x[AF], 0.5 * fzf - dfz_f, cfn, fzf_n, p) + _tyre_force(
-            x[AF], 0.5 * fzf + dfz_f, cfn, fzf_n, p
+        fyf = _tyre_force(x[AF], 0.5 * fzf - dfz_f, cfn, fzf_n, p, kx) + _tyre_force(
+            x[AF], 0.5 * fzf + dfz_f, cfn, fzf_n, p, kx
         )
-        fyr = _tyre_force(x[AR], 0.5 * fzr - dfz_r, crn, fzr_n, p) + _tyre_force(
-            x[AR], 0.5 * fzr + dfz_r, crn, fzr_n, p
+        fyr = _tyre_force(x[AR], 0.5 * fzr - dfz_r, crn, fzr_n, p, kx) + _tyre_force(
+            x[AR], 0.5 * fzr + dfz_r, crn, fzr_n, p, kx
         )
     else:
         fyf, fyr = fyf_lin, fyr_lin
@@ -329,7 +354,7 @@ def derivatives(x: np.ndarray, u: np.ndarray, p: np.ndarray, dx: np.ndarray, y: 
         rate = u[U_STEER]
         dx[TSW] = rate
         dx[WSW] = 0.0
-        t_felt = t_tb + p[P_CSW] * rate + p[P_FCSW] * np.tanh(rate / eps_w)
+        t_felt = t_tb + p[P_CSW] * rate + fric
 
     # yaw-roll single track (constant U): M [vy', r', p'] = rhs
     fy_a, mz_a, mx_a = u[U_FY], u[U_MZ], u[U_MX]
@@ -382,19 +407,21 @@ def _rk4_one(x, u, p, dt, n_sub, k1, k2, k3, k4, xt, yk):
     h = dt / n_sub
     if p[P_TORQUE] < 0.5:
         x[WSW] = u[U_STEER]  # angle mode: the wheel turns at the commanded rate
+    kx, fric = _held_terms(u, p)
     for _ in range(n_sub):
-        derivatives(x, u, p, k1, yk)
+        _derivatives(x, u, p, k1, yk, kx, fric)
         for i in range(N_X):
             xt[i] = x[i] + 0.5 * h * k1[i]
-        derivatives(xt, u, p, k2, yk)
+        _derivatives(xt, u, p, k2, yk, kx, fric)
         for i in range(N_X):
             xt[i] = x[i] + 0.5 * h * k2[i]
-        derivatives(xt, u, p, k3, yk)
+        _derivatives(xt, u, p, k3, yk, kx, fric)
         for i in range(N_X):
             xt[i] = x[i] + h * k3[i]
-        derivatives(xt, u, p, k4, yk)
+        _derivatives(xt, u, p, k4, yk, kx, fric)
         for i in range(N_X):
             x[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return kx, fric
 
 
 @numba.njit(cache=True)
@@ -402,8 +429,8 @@ def _rk4_range(X, Uin, P, dt, n_sub, Y, lo, hi):
     k1, k2, k3, k4 = np.empty(N_X), np.empty(N_X), np.empty(N_X), np.empty(N_X)
     xt = np.empty(N_X)
     for c in range(lo, hi):
-        _rk4_one(X[c], Uin[c], P[c], dt, n_sub, k1, k2, k3, k4, xt, Y[c])
-        derivatives(X[c], Uin[c], P[c], k1, Y[c])
+        kx, fric = _rk4_one(X[c], Uin[c], P[c], dt, n_sub, k1, k2, k3, k4, xt, Y[c])
+        _derivatives(X[c], Uin[c], P[c], k1, Y[c], kx, fric)
 
 
 @numba.njit(cache=True)
