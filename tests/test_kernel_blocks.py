@@ -59,6 +59,20 @@ def test_blocked_zoh_is_bitwise_the_per_car_sum(kernel, negative_zero):
         assert not np.signbit(y[:, :2]).any() and np.signbit(y0[:2]).all()
 
 
+@pytest.mark.parametrize("n", [1, 9, 16, 65])
+def test_zoh_kernels_at_block_edges_are_bitwise_the_per_car_sum(n):
+    (ad, bd, cc, dd), y0 = _zoh_matrices(seed=4)
+    x0, u = (a[:n].copy() for a in _states(seed=5))
+    want_x, want_y = x0.copy(), np.zeros((n, pl.N_Y))
+    xn = np.empty(pl.N_X)
+    for c in range(n):
+        pl._zoh_one(want_x[c], u[c], ad, bd, cc, dd, y0, xn, want_y[c])
+    for kernel in (pl._step_zoh_serial, pl._step_zoh_parallel):
+        x, y = x0.copy(), np.zeros((n, pl.N_Y))
+        kernel(x, u, ad, bd, cc, dd, y0, y)
+        assert np.array_equal(_bits(x), _bits(want_x)) and np.array_equal(_bits(y), _bits(want_y))
+
+
 def test_zoh_pattern_skips_only_exact_zeros_in_order():
     (ad, bd, cc, dd), y0 = _zoh_matrices(y0_negative_zero=True)
     ptr, col, val = pl.zoh_pattern(ad, bd, cc, dd, y0)
