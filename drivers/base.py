@@ -17,6 +17,12 @@ a driver with ``privileged = True`` gets :class:`PrivilegedInfo`, which adds ``s
 A driver that has run-time figures worth storing with each run (solver counts, fallbacks)
 also implements :class:`ReportsDiagnostics`; the campaign runner stores them.
 
+A driver that can steer N cars at once implements :class:`BatchDriver` (``reset_batch`` /
+``act_batch``); campaigns then run a driver's seeds and configurations as one batch
+(:func:`aerohandling.drivers.rollout.rollout_batch`). Any other driver is batched by
+:class:`PerCarDriver`, one instance per car
+(:func:`aerohandling.drivers.registry.build_batch_driver`).
+
 A new driver needs no base class: any object with these members works, and campaigns and the
 CLI can load it by ``module:Class`` or through the ``aerohandling.drivers`` entry point group
 (``docs/extending.md``).
@@ -24,7 +30,7 @@ CLI can load it by ``module:Class`` or through the ``aerohandling.drivers`` entr
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -59,4 +65,72 @@ class ReportsDiagnostics(Protocol):
         ...
 
 
-__all__ = ["Driver", "DriverInfo", "PrivilegedInfo", "PublicInfo", "ReportsDiagnostics"]
+@runtime_checkable
+class BatchDriver(Protocol):
+    """Steers N cars at once, each as its own single driver would."""
+
+    name: str
+    privileged: bool
+
+    def reset_batch(self, infos: Sequence[DriverInfo], seeds: Sequence[int]) -> None: ...
+
+    def act_batch(self, observations: np.ndarray, infos: Sequence[DriverInfo]) -> np.ndarray:
+        """(N, n_obs) float32 -> (N, 1) float32; row i bitwise equal to a single driver's act
+        on car i after reset(infos[i], seeds[i])."""
+        ...
+
+
+class PerCarDriver:
+    """A :class:`BatchDriver` made of one :class:`Driver` per car (any driver batches so).
+
+    Row i of :meth:`act_batch` is ``drivers[i].act(observations[i], infos[i])`` cast to
+    float32 as a single env receives it. ``drivers`` may repeat one instance only for a
+    driver without per-episode state.
+    """
+
+    def __init__(self, drivers: Sequence[Driver]) -> None:
+        if not drivers:
+            raise ValueError("PerCarDriver needs at least one driver (one per car)")
+        self.drivers = list(drivers)
+        self.name = self.drivers[0].name
+        self.privileged = bool(self.drivers[0].privileged)
+
+    def __len__(self) -> int:
+        return len(self.drivers)
+
+    def reset_batch(self, infos: Sequence[DriverInfo], seeds: Sequence[int]) -> None:
+        if not (len(infos) == len(seeds) == len(self.drivers)):
+            raise ValueError(
+                f"PerCarDriver {self.name!r} has {len(self.drivers)} drivers (one per car), got "
+                f"{len(infos)} infos and {len(seeds)} seeds"
+            )
+        for d, info, seed in zip(self.drivers, infos, seeds, strict=True):
+            d.reset(info, seed=int(seed))
+
+    def act_batch(self, observations: np.ndarray, infos: Sequence[DriverInfo]) -> np.ndarray:
+        out = np.empty((len(self.drivers), 1), dtype=np.float32)
+        for i, d in enumerate(self.drivers):
+            a = np.asarray(d.act(observations[i], infos[i])).astype(np.float32)
+            if a.size != 1:
+                raise ValueError(
+                    f"driver {self.name!r} (car {i}) returned an action of shape {a.shape}; "
+                    "allowed: one value, shape (1,)"
+                )
+            out[i, 0] = a.reshape(-1)[0]
+        return out
+
+    def car_diagnostics(self, car: int) -> Mapping[str, float] | None:
+        """Car ``car``'s driver's run-time figures (:class:`ReportsDiagnostics`), else None."""
+        d = self.drivers[car]
+        return dict(d.diagnostics()) if isinstance(d, ReportsDiagnostics) else None
+
+
+__all__ = [
+    "BatchDriver",
+    "Driver",
+    "DriverInfo",
+    "PerCarDriver",
+    "PrivilegedInfo",
+    "PublicInfo",
+    "ReportsDiagnostics",
+]

@@ -18,7 +18,7 @@ import numpy as np
 
 from aerohandling.core.plugins import Plugin, PluginError, discover, resolve
 
-from .base import Driver
+from .base import BatchDriver, Driver, PerCarDriver
 
 BUILTIN_DRIVERS = ("mpc", "two_point", "crossover", "learned", "open_loop")
 ENTRY_POINT_GROUP = "aerohandling.drivers"
@@ -73,6 +73,39 @@ def build_driver(
     if name:
         drv.name = name
     return drv
+
+
+def build_batch_driver(
+    kind: str,
+    n: int,
+    profile: str | None = None,
+    path: str | None = None,
+    options: dict[str, Any] | None = None,
+    name: str | None = None,
+) -> BatchDriver:
+    """A driver of type ``kind`` (as :func:`build_driver`) for ``n`` cars: the driver itself
+    when it is a :class:`~aerohandling.drivers.base.BatchDriver`, else a
+    :class:`~aerohandling.drivers.base.PerCarDriver` of ``n`` fresh instances."""
+    if int(n) < 1:
+        raise ValueError(f"a batch driver needs n >= 1 cars, got {n}")
+    first = build_driver(kind, profile, path, options, name)
+    if isinstance(first, BatchDriver):
+        return first
+    if kind in _STATELESS and type(first) is _STATELESS[kind]():
+        # no per-episode state: one instance serves every car (a policy loads in ~0.3 s)
+        return PerCarDriver([first] * int(n))
+    rest = [build_driver(kind, profile, path, options, name) for _ in range(int(n) - 1)]
+    return PerCarDriver([first, *rest])
+
+
+def _learned_type() -> type:
+    from .learned import LearnedDriver
+
+    return LearnedDriver
+
+
+#: built-in types whose act depends on the observation alone (shared across cars)
+_STATELESS = {"open_loop": lambda: OpenLoopDriver, "learned": _learned_type}
 
 
 def driver_types() -> list[str]:

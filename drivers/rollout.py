@@ -2,20 +2,27 @@
 
 The environment always runs with privileged info so the record has the full state, but a
 driver that is not ``privileged`` only ever sees the public keys of ``info``.
+
+:func:`rollout` drives one car through ``LaneKeepEnv``; :func:`rollout_batch` drives N cars
+(seeds and configurations) through ``LaneKeepCore`` directly, one core per distinct set of
+env options stepped in lock step, and returns for every car the Rollout that :func:`rollout`
+gives for the same driver, seed and options, bit for bit.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from aerohandling.envs.config import make_config
 from aerohandling.envs.info import PrivilegedInfo, public
-from aerohandling.envs.lane_keep import LaneKeepEnv
+from aerohandling.envs.lane_keep import LaneKeepCore, LaneKeepEnv, check_action
 from aerohandling.vehicle import plant as pl
 
-from .base import Driver
+from .base import BatchDriver, Driver, DriverInfo, PerCarDriver
 
 # record channels (SI): name -> what it is
 CHANNELS = {
@@ -101,8 +108,9 @@ def rollout(
     k = 0
     for k in range(1, n + 1):
         a = np.asarray(driver.act(obs, info if driver.privileged else public(info)))
-        obs, reward, terminated, _, info = env.step(a.astype(np.float32).reshape(1))
-        log_step(rec, k, info, float(a.reshape(-1)[0]), reward)
+        a = a.astype(np.float32).reshape(1)  # what the env gets, and what is recorded
+        obs, reward, terminated, _, info = env.step(a)
+        log_step(rec, k, info, float(a[0]), reward)
         if terminated:
             break
     signals = {key: v[: k + 1].copy() for key, v in rec.items()}
@@ -118,3 +126,164 @@ def rollout(
             "driver": driver.name,
         },
     )
+
+
+class _Group:
+    """The cars of a batch that share one set of env options: one core, its record."""
+
+    def __init__(self, options: Mapping[str, Any], cars: list[int], seeds: list[int],
+                 duration: float, privileged: bool) -> None:  # fmt: skip
+        self.cfg = make_config(**{**options, "privileged_info": True})
+        self.cars = np.array(cars, dtype=np.int64)
+        self.seeds = np.array(seeds, dtype=np.int64)
+        m = len(cars)
+        self.core = LaneKeepCore(self.cfg, m)
+        self.n_steps = int(round(duration / self.cfg.dt))
+        self.privileged = privileged
+        n1 = self.n_steps + 1
+        core = self.core
+        self.x = np.empty((n1, m, core.plant.x.shape[1]))
+        self.y = np.empty((n1, m, core.plant.y.shape[1]))
+        self.loads = np.empty((n1, m, 3))
+        self.t = np.empty((n1, m))
+        self.action = np.empty((n1, m))
+        self.reward = np.empty((n1, m))
+        self.active = np.ones(m, dtype=bool)
+        self.steps = np.zeros(m, dtype=np.int64)
+        self.terminated = np.zeros(m, dtype=bool)
+
+    def reset(self) -> tuple[np.ndarray, list[DriverInfo]]:
+        core = self.core
+        core.reset_cars(np.arange(self.cars.size), self.seeds)
+        self.log(0, np.zeros(self.cars.size), np.zeros(self.cars.size))
+        if self.n_steps == 0:
+            self.active[:] = False
+        infos = [core.info(j, self.privileged, at_reset=True) for j in range(self.cars.size)]
+        return core.observe(), infos
+
+    def log(self, k: int, action: np.ndarray, reward: np.ndarray) -> None:
+        core = self.core
+        self.x[k] = core.plant.x
+        self.y[k] = core.plant.y
+        self.loads[k] = core.aero.loads_cg[:, :3]
+        self.t[k] = core.t
+        self.action[k] = action
+        self.reward[k] = reward
+
+    def step(self, k: int, action: np.ndarray, infos: list[DriverInfo]) -> np.ndarray:
+        """Step every car with ``action`` (m, 1) float32 (a finished car's row is ignored),
+        record row ``k``, update ``infos`` of the cars still running; the observations."""
+        core = self.core
+        act = np.where(self.active[:, None], action, np.float32(0.0))
+        obs, rew, term, _ = core.step(check_action(act, (self.cars.size, 1)))
+        self.log(k, act[:, 0], rew)
+        ended = self.active & term
+        self.terminated |= ended
+        self.steps[self.active] = k
+        if k >= self.n_steps:
+            ended = self.active.copy()
+        self.active &= ~ended
+        if ended.any() and self.active.any():
+            # a finished car restarts so that its state stays finite; its record has ended
+            core.reset_cars(np.flatnonzero(ended), self.seeds[ended])
+            obs = core.observe()
+        for j in np.flatnonzero(self.active):
+            infos[j] = core.info(int(j), self.privileged)
+        return obs
+
+    def rollout(self, j: int, driver_name: str) -> Rollout:
+        k = int(self.steps[j]) + 1
+        x, y, loads = self.x[:k, j], self.y[:k, j], self.loads[:k, j]
+        columns = {
+            "t": self.t[:k, j], "y": x[:, pl.Y], "psi": x[:, pl.PSI], "r": x[:, pl.R],
+            "a_y": y[:, pl.O_AY], "phi": x[:, pl.PHI], "delta_sw": x[:, pl.TSW],
+            "steer_rate": x[:, pl.WSW], "T_sw": y[:, pl.O_TSW], "delta": y[:, pl.O_DELTA],
+            "F_y_aero": loads[:, 0], "M_z_aero": loads[:, 1], "M_x_aero": loads[:, 2],
+            "action": self.action[:k, j], "reward": self.reward[:k, j],
+        }  # fmt: skip
+        signals = {c: np.ascontiguousarray(columns[c], dtype=float).copy() for c in CHANNELS}
+        meta = {"configuration": self.cfg.configuration, "scenario": self.cfg.scenario,
+                "driver": driver_name}  # fmt: skip
+        return Rollout(signals, 1.0 / self.cfg.dt, int(self.seeds[j]),
+                       bool(self.terminated[j]), k - 1, meta)  # fmt: skip
+
+
+def rollout_batch(
+    driver: BatchDriver | Sequence[Driver],
+    seeds: Sequence[int],
+    duration: float = 60.0,
+    env_options: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None,
+) -> list[Rollout]:
+    """Drive N cars for ``duration`` seconds (each until its termination) and record each.
+
+    ``driver``: a :class:`~aerohandling.drivers.base.BatchDriver` for the N cars or one
+    :class:`~aerohandling.drivers.base.Driver` per car; ``seeds``: one per car;
+    ``env_options``: the LaneKeep options of every car (one mapping) or of each car (N
+    mappings). Cars with equal options share one ``LaneKeepCore``; the cores step in lock
+    step and the driver acts on all N cars at once. Returns one Rollout per car, in order,
+    equal (every signal bit for bit) to ``rollout(driver_i, seeds[i], duration,
+    **env_options[i])``; a car that terminates stops recording there, as a single run does.
+    """
+    seeds = [int(s) for s in seeds]
+    n = len(seeds)
+    if n == 0:
+        raise ValueError("rollout_batch needs at least one seed (one per car), got none")
+    if isinstance(driver, BatchDriver):
+        drv: BatchDriver = driver
+    else:
+        drv = PerCarDriver(list(driver))
+        if len(drv) != n:
+            raise ValueError(f"rollout_batch: {len(drv)} drivers for {n} seeds; give one per car")
+    if env_options is None or isinstance(env_options, Mapping):
+        per_car: list[Mapping[str, Any]] = [dict(env_options or {})] * n
+    else:
+        per_car = list(env_options)
+        if len(per_car) != n:
+            raise ValueError(
+                f"rollout_batch: env_options has {len(per_car)} entries for {n} seeds; give one "
+                "mapping for every car or one per car"
+            )
+    by_options: dict[str, list[int]] = {}
+    for i, o in enumerate(per_car):
+        by_options.setdefault(repr(sorted(o.items())), []).append(i)
+    privileged = bool(drv.privileged)
+    groups = [_Group(per_car[c[0]], c, [seeds[i] for i in c], duration, privileged)
+              for c in by_options.values()]  # fmt: skip
+    n_obs = {g.core.n_obs for g in groups}
+    if len(n_obs) > 1:
+        raise ValueError(
+            f"rollout_batch: the cars' env options give observations of different sizes "
+            f"{sorted(n_obs)} (preview_distances); one driver cannot act on them together"
+        )
+    obs = np.empty((n, n_obs.pop()), dtype=np.float32)
+    infos: list[Any] = [None] * n
+    ginfos: list[list[DriverInfo]] = []
+    for g in groups:
+        o, gi = g.reset()
+        obs[g.cars] = o
+        ginfos.append(gi)
+        for j, car in enumerate(g.cars):
+            infos[car] = gi[j]
+    drv.reset_batch(infos, seeds)
+    for k in range(1, max(g.n_steps for g in groups) + 1):
+        if not any(g.active.any() for g in groups):
+            break
+        actions = np.asarray(drv.act_batch(obs, infos))
+        if actions.shape != (n, 1):
+            raise ValueError(
+                f"driver {drv.name!r}: act_batch returned shape {actions.shape}; allowed "
+                f"({n}, 1), one action per car"
+            )
+        actions = actions.astype(np.float32)
+        for g, gi in zip(groups, ginfos, strict=True):
+            if not g.active.any():
+                continue
+            obs[g.cars] = g.step(k, actions[g.cars], gi)
+            for j, car in enumerate(g.cars):
+                infos[car] = gi[j]
+    names = [d.name for d in drv.drivers] if isinstance(drv, PerCarDriver) else [drv.name] * n
+    out: list[Any] = [None] * n
+    for g in groups:
+        for j, car in enumerate(g.cars):
+            out[car] = g.rollout(j, names[car])
+    return out

@@ -1,9 +1,15 @@
 """Execute campaign runs: one run = one driver, one configuration, one scenario, one seed.
 
+Runs execute as batches: the runs of one scenario and one driver (its seeds x
+configurations) drive together through :func:`~aerohandling.drivers.rollout.rollout_batch`,
+each car bit for bit the run it would be alone (:func:`execute_run`), split so that the
+workers stay busy and no batch holds more than :data:`MAX_BATCH` cars (:func:`plan_batches`).
 Backends: ``inline`` (this process), ``pool`` (a local process pool, nothing to start) and
-``ray`` (a Ray cluster at ``address``, or a local Ray it starts). Each run is seeded and
-independent, so every backend gives bit-identical metrics. Finished runs go to the store as
-they arrive; runs already in the store are skipped (resume).
+``ray`` (a Ray cluster at ``address``, or a local Ray it starts) distribute the batches. Each
+run is seeded and independent, so every backend and every batching gives bit-identical
+metrics. Finished runs go to the store one by one as their batch arrives; runs already in
+the store are skipped (resume: a batch whose runs are partly stored runs only the missing
+ones); an interrupted batch stores none of its runs.
 
 A run's files (time series, aero spectra) are written before its row commits, so a kill
 never leaves a stored run without them; a resume runs again the stored runs whose files are
@@ -14,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import signal
 import threading
@@ -29,9 +36,9 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from aerohandling.core.files import atomic_write
-from aerohandling.drivers.base import ReportsDiagnostics
-from aerohandling.drivers.registry import build_driver
-from aerohandling.drivers.rollout import rollout
+from aerohandling.drivers.base import PerCarDriver, ReportsDiagnostics
+from aerohandling.drivers.registry import build_batch_driver, build_driver
+from aerohandling.drivers.rollout import Rollout, rollout, rollout_batch
 from aerohandling.evaluation.metrics import (
     compute_metrics,
     get_metric,
@@ -45,6 +52,13 @@ from .traces import TRACE_CHANNELS, keeps_series, out_path, run_file_name, save_
 BACKENDS = ("inline", "pool", "ray")
 AERO_PSD_CHANNELS = ("M_z_aero", "M_x_aero")
 AERO_PSD_SEGMENT_S = 10.0  # s: Welch segments of about 10 s resolve 0.1 Hz (St ~ 0.005)
+#: most cars in one batch (memory: a 60 s run records ~1 MB per car)
+MAX_BATCH = 32
+#: batches per worker that a campaign is split into at least (so no worker idles at the end)
+BATCHES_PER_WORKER = 4
+#: kernel warm-up longer than this (s) was a compile, not a load from the numba cache
+COMPILE_NOTE_S = 2.0
+Job = tuple[RunKey, bool]  # a run and whether it writes its time series
 
 
 @dataclass(frozen=True)
@@ -93,6 +107,54 @@ def _execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> Ru
     driver = build_driver(d.type, d.profile, d.path, d.options, name=key.driver)
     sc = spec.scenarios[key.scenario]
     rec = rollout(driver, key.seed, sc.duration, **spec.env_options(key))
+    diag = dict(driver.diagnostics()) if isinstance(driver, ReportsDiagnostics) else None
+    return _run_output(spec, key, keep_trace, rec, diag, t0)
+
+
+def execute_batch(spec_data: dict[str, Any], jobs: list[Job]) -> list[RunOutput]:
+    """Run a batch of campaign runs (in any process): runs of one scenario and one driver,
+    driven together, each output equal to :func:`execute_run` of its key. BLAS is held to one
+    thread, as there."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _execute_batch(spec_data, jobs)
+
+
+def _execute_batch(spec_data: dict[str, Any], jobs: list[Job]) -> list[RunOutput]:
+    spec = CampaignSpec.model_validate(spec_data)
+    t0 = time.perf_counter()
+    first = jobs[0][0]
+    mixed = [k for k, _ in jobs if (k.scenario, k.driver) != (first.scenario, first.driver)]
+    if mixed:
+        raise ValueError(
+            f"a batch runs one scenario and one driver ({first.scenario}/{first.driver}), got "
+            f"{mixed[0].scenario}/{mixed[0].driver}"
+        )
+    d = spec.drivers[first.driver]
+    drv = build_batch_driver(d.type, len(jobs), d.profile, d.path, d.options, name=first.driver)
+    sc = spec.scenarios[first.scenario]
+    recs = rollout_batch(drv, [k.seed for k, _ in jobs], sc.duration,
+                         [spec.env_options(k) for k, _ in jobs])  # fmt: skip
+    share = (time.perf_counter() - t0) / len(jobs)  # each run's part of the batch's drive
+    outs = []
+    for i, ((key, keep), rec) in enumerate(zip(jobs, recs, strict=True)):
+        outs.append(_run_output(spec, key, keep, rec, _car_diagnostics(drv, i),
+                                time.perf_counter() - share))  # fmt: skip
+    return outs
+
+
+def _car_diagnostics(drv: Any, car: int) -> dict[str, float] | None:
+    """Run-time figures of car ``car``'s driver: per car for a per-car batch (or a batch
+    driver with ``car_diagnostics``), the batch driver's own otherwise."""
+    if isinstance(drv, PerCarDriver) or callable(getattr(drv, "car_diagnostics", None)):
+        diag = drv.car_diagnostics(car)
+        return None if diag is None else dict(diag)
+    return dict(drv.diagnostics()) if isinstance(drv, ReportsDiagnostics) else None
+
+
+def _run_output(spec: CampaignSpec, key: RunKey, keep_trace: bool, rec: Rollout,
+                diagnostics: dict[str, float] | None, t0: float) -> RunOutput:  # fmt: skip
+    """Metrics, the stored row and the files of one driven run (``t0``: when it began)."""
+    d, sc = spec.drivers[key.driver], spec.scenarios[key.scenario]
     metrics: dict[str, tuple[float, str]] = {}
     failed: dict[str, str] = {}
     for name in metric_names_for(spec, key.scenario):
@@ -110,11 +172,51 @@ def _execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> Ru
         extra["metric_sources"] = sources
     if failed:
         extra["metric_errors"] = failed
-    if isinstance(driver, ReportsDiagnostics):
-        extra["driver_diagnostics"] = dict(driver.diagnostics())
+    if diagnostics is not None:
+        extra["driver_diagnostics"] = diagnostics
     result = RunResult(key, metrics, rec.terminated, rec.steps, time.perf_counter() - t0, extra)
     trace = {c: rec.signals[c].astype(np.float32) for c in TRACE_CHANNELS} if keep_trace else None
     return RunOutput(result, trace, aero_psd(rec.signals, rec.fs))
+
+
+#: relative cost per simulated second of a driver type (for ordering batches only)
+_COST = {"mpc": 4.0, "learned": 2.0, "two_point": 1.5, "crossover": 1.5, "open_loop": 1.0}
+
+
+def plan_batches(
+    spec: CampaignSpec, jobs: list[Job], workers: int = 1, max_batch: int = MAX_BATCH
+) -> list[list[Job]]:
+    """The batches ``jobs`` run as: grouped by (scenario, driver), each group split into
+    near-equal parts of at most ``max_batch`` cars and at most ceil(len(jobs) /
+    (BATCHES_PER_WORKER x workers)) (so ``workers`` processes share the work to the end);
+    costliest first (driver type x duration x cars), in campaign order otherwise."""
+    if int(max_batch) < 1:
+        raise ValueError(f"max_batch must be >= 1, got {max_batch}")
+    groups: dict[tuple[str, str], list[Job]] = {}
+    for job in jobs:
+        groups.setdefault((job[0].scenario, job[0].driver), []).append(job)
+    share = math.ceil(len(jobs) / (BATCHES_PER_WORKER * max(1, workers)))
+    size = max(1, min(int(max_batch), share))
+    batches: list[tuple[float, int, list[Job]]] = []
+    for (scenario, driver), group in groups.items():
+        parts = math.ceil(len(group) / size)
+        bounds = [round(i * len(group) / parts) for i in range(parts + 1)]
+        unit = _COST.get(spec.drivers[driver].type, 2.0) * spec.scenarios[scenario].duration
+        for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+            batches.append((unit * (b - a), len(batches), group[a:b]))
+    batches.sort(key=lambda c: (-c[0], c[1]))
+    return [b for _, _, b in batches]
+
+
+def compile_kernels(spec: CampaignSpec) -> float | None:
+    """Compile (or load from the numba cache) every kernel the campaign uses, in this
+    process, before workers start (so they load them instead of compiling them all at
+    once); the seconds it took, or None where ``aerohandling.evaluation.warmup`` is absent."""
+    try:
+        from aerohandling.evaluation.warmup import compile_kernels as warm
+    except ImportError:
+        return None
+    return float(warm(spec))
 
 
 def aero_psd_path(out_dir: Path, key: RunKey) -> Path:
@@ -185,9 +287,13 @@ def run_campaign(
     ray_address: str | None = None,
     progress: Callable[[int, int], Any] | None = None,
     series: str = "all",
+    max_batch: int = MAX_BATCH,
+    compiled: Callable[[float], Any] | None = None,
 ) -> dict[str, int]:
     """Run every run of ``spec`` that the store does not hold yet; returns counts. ``series``:
-    which runs write their time series (``aerohandling.evaluation.traces``)."""
+    which runs write their time series (``aerohandling.evaluation.traces``); ``max_batch``:
+    most cars per batch (:func:`plan_batches`; 1: every run alone); ``compiled``: called with
+    the seconds the kernel warm-up took in this process before pool or Ray workers start."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: allowed {list(BACKENDS)}")
     keys = spec.runs(code_version)
@@ -217,14 +323,21 @@ def run_campaign(
         if bar is not None:
             bar.update(1)
 
+    n_workers = 1 if backend == "inline" else workers or min(len(jobs), os.cpu_count() or 1)
+    batches = plan_batches(spec, jobs, n_workers, max_batch)
     try:
         if backend == "inline" or not jobs:
-            for k, keep in jobs:
-                finish(execute_run(data, k, keep))
-        elif backend == "pool":
-            _run_pool(data, jobs, finish, workers)
+            for batch in batches:
+                for out in execute_batch(data, batch):
+                    finish(out)
         else:
-            _run_ray(data, jobs, finish, workers, ray_address)
+            seconds = compile_kernels(spec)  # once here: workers then load, not compile
+            if seconds is not None and compiled is not None:
+                compiled(seconds)
+            if backend == "pool":
+                _run_pool(data, batches, finish, n_workers)
+            else:
+                _run_ray(data, batches, finish, workers, ray_address)
     finally:
         if bar is not None:
             bar.close()
@@ -249,8 +362,8 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, old)
 
 
-def _run_pool(data, jobs, finish, workers: int | None) -> None:
-    n = workers or min(len(jobs), os.cpu_count() or 1)
+def _run_pool(data, batches, finish, workers: int) -> None:
+    n = min(workers, len(batches))
     # spawn: numba threads and torch do not survive fork reliably
     # workers ignore Ctrl-C (it reaches the whole process group): the parent alone stops,
     # cancels the queued runs and reports once; a worker's unfinished run is not stored
@@ -258,19 +371,20 @@ def _run_pool(data, jobs, finish, workers: int | None) -> None:
         max_workers=n, mp_context=get_context("spawn"), initializer=_ignore_sigint
     ) as ex:
         with _sigint_ignored():  # submit spawns the workers: they start ignoring it
-            pending = {ex.submit(execute_run, data, k, keep) for k, keep in jobs}
+            pending = {ex.submit(execute_batch, data, batch) for batch in batches}
         try:
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for f in finished:
-                    finish(f.result())
+                    for out in f.result():
+                        finish(out)
         except BaseException:  # a full disk, Ctrl-C: do not wait for the queued runs
             for f in pending:
                 f.cancel()
             raise
 
 
-def _run_ray(data, jobs, finish, workers: int | None, address: str | None) -> None:
+def _run_ray(data, batches, finish, workers: int | None, address: str | None) -> None:
     try:
         import ray
     except ImportError:
@@ -285,12 +399,13 @@ def _run_ray(data, jobs, finish, workers: int | None, address: str | None) -> No
         ray.init(**kwargs)
         started = True
     try:
-        remote = ray.remote(num_cpus=1)(execute_run)
-        pending = [remote.remote(data, k, keep) for k, keep in jobs]
+        remote = ray.remote(num_cpus=1)(execute_batch)
+        pending = [remote.remote(data, batch) for batch in batches]
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
             for ref in ready:
-                finish(ray.get(ref))
+                for out in ray.get(ref):
+                    finish(out)
     finally:
         if started:
             ray.shutdown()

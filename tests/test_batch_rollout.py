@@ -1,0 +1,135 @@
+"""Batched rollouts and batched campaigns: every car bit for bit its single run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aerohandling.drivers.base import BatchDriver, PerCarDriver
+from aerohandling.drivers.registry import OpenLoopDriver, build_batch_driver, build_driver
+from aerohandling.drivers.rollout import CHANNELS, rollout, rollout_batch
+
+ENV = {"road_class": "A", "speed_kmh": 120.0}
+
+
+def _options(scenario: str, configurations=("baseline", "combi_lamp_vg")) -> list[dict]:
+    return [{**ENV, "configuration": c, "scenario": scenario} for c in configurations]
+
+
+def _assert_same(single, batched) -> None:
+    assert (batched.seed, batched.steps, batched.terminated) == (
+        single.seed,
+        single.steps,
+        single.terminated,
+    )
+    assert batched.fs == single.fs and batched.meta == single.meta
+    assert set(batched.signals) == set(CHANNELS) == set(single.signals)
+    for c in CHANNELS:
+        assert batched.signals[c].dtype == single.signals[c].dtype, c
+        assert np.array_equal(batched.signals[c], single.signals[c]), c
+
+
+@pytest.mark.parametrize(
+    ("kind", "profile", "scenario", "duration"),
+    [
+        ("mpc", None, "straight", 2.0),
+        ("mpc", "human_like", "straight", 2.0),
+        ("two_point", "average", "straight", 2.0),
+        ("crossover", "distracted", "lane_change", 2.0),
+        ("learned", None, "straight", 2.0),
+        ("open_loop", None, "weave", 3.0),
+    ],
+)
+def test_batch_equals_single_runs(kind, profile, scenario, duration):
+    # two configurations (two cores in lock step) x two seeds, cars interleaved
+    opts = _options(scenario) * 2
+    seeds = [5, 5, 8, 8]
+    drv = build_batch_driver(kind, len(seeds), profile)
+    assert isinstance(drv, BatchDriver)
+    batched = rollout_batch(drv, seeds, duration, opts)
+    assert len(batched) == len(seeds)
+    for seed, o, b in zip(seeds, opts, batched, strict=True):
+        _assert_same(rollout(build_driver(kind, profile), seed, duration, **o), b)
+    # the configuration matters: the paired cars differ, the seeds' do too
+    assert not np.array_equal(batched[0]["M_z_aero"], batched[1]["M_z_aero"])
+    assert not np.array_equal(batched[0]["y"], batched[2]["y"])
+
+
+class _Constant:
+    """Holds one action: 0.3 of full steering rate leaves the lane within about a second."""
+
+    privileged = False
+
+    def __init__(self, value: float) -> None:
+        self.value, self.name = value, f"constant_{value}"
+
+    def reset(self, info, seed=None) -> None:
+        return None
+
+    def act(self, observation, info) -> np.ndarray:
+        return np.array([self.value], dtype=np.float32)
+
+
+def test_cars_that_terminate_early_stop_recording_like_single_runs():
+    # a lane change: the human follows it, the steering-free car leaves the lane when the lane
+    # moves (~6 s), the bad driver within a second; the others keep driving after each ends
+    makers = [
+        lambda: build_driver("two_point", "average"),
+        lambda: _Constant(0.3),
+        lambda: OpenLoopDriver(),
+        lambda: build_driver("two_point", "attentive"),
+    ]
+    seeds = [1, 2, 3, 4]
+    opts = _options("lane_change", ["baseline"] * 2 + ["combi_lamp_vg"] * 2)
+    batched = rollout_batch([m() for m in makers], seeds, 9.0, opts)
+    singles = [rollout(m(), s, 9.0, **o) for m, s, o in zip(makers, seeds, opts, strict=True)]
+    for s, b in zip(singles, batched, strict=True):
+        _assert_same(s, b)
+    assert [b.terminated for b in batched] == [False, True, True, False]
+    assert batched[1].steps < 150 < batched[2].steps < 900 == batched[0].steps
+    assert batched[1]["t"].size == batched[1].steps + 1
+
+
+def test_zero_duration_and_bad_arguments_are_refused_by_name():
+    (r,) = rollout_batch([OpenLoopDriver()], [3], 0.001, _options("straight")[:1])
+    assert r.steps == 0 and r["t"].tolist() == [0.0]
+    with pytest.raises(ValueError, match="at least one seed"):
+        rollout_batch([], [], 1.0)
+    with pytest.raises(ValueError, match="2 drivers for 3 seeds"):
+        rollout_batch([OpenLoopDriver(), OpenLoopDriver()], [1, 2, 3], 1.0)
+    with pytest.raises(ValueError, match="env_options has 2 entries for 3 seeds"):
+        rollout_batch([OpenLoopDriver()] * 3, [1, 2, 3], 1.0, _options("straight"))
+    with pytest.raises(ValueError, match="PerCarDriver 'open_loop' has 2 drivers.*3 infos"):
+        PerCarDriver([OpenLoopDriver()] * 2).reset_batch([{}] * 3, [1, 2, 3])
+    with pytest.raises(ValueError, match="at least one driver"):
+        PerCarDriver([])
+    with pytest.raises(ValueError, match=r"n >= 1 cars, got 0"):
+        build_batch_driver("mpc", 0)
+
+    class Wide(_Constant):
+        def act(self, observation, info):
+            return np.zeros(2, dtype=np.float32)
+
+    with pytest.raises(ValueError, match=r"returned an action of shape \(2,\).*shape \(1,\)"):
+        rollout_batch([Wide(0.0)], [1], 0.1)
+
+    class Short:  # a batch driver that answers for too few cars
+        name, privileged = "short", False
+
+        def reset_batch(self, infos, seeds):
+            return None
+
+        def act_batch(self, observations, infos):
+            return np.zeros((1, 1), dtype=np.float32)
+
+    with pytest.raises(ValueError, match=r"act_batch returned shape \(1, 1\); allowed \(2, 1\)"):
+        rollout_batch(Short(), [1, 2], 0.1)
+
+
+def test_registry_batches_stateful_drivers_one_instance_per_car():
+    mpc = build_batch_driver("mpc", 3)
+    assert isinstance(mpc, PerCarDriver) and len({id(d) for d in mpc.drivers}) == 3
+    assert mpc.privileged and mpc.name == "mpc"
+    human = build_batch_driver("two_point", 2, "relaxed", name="h")
+    assert len({id(d) for d in human.drivers}) == 2 and human.name == "h"
+    assert not human.privileged
