@@ -80,6 +80,7 @@ def evaluate(
 
 def _evaluate(spec, out_dir, t0, version, backend, workers, ray_address, progress, exports,
               series) -> dict[str, Any]:  # fmt: skip
+    warmup: dict[str, float] = {}
     with ResultStore(out_path(out_dir, "results.sqlite")) as store:
         counts = run_campaign(
             spec,
@@ -91,6 +92,7 @@ def _evaluate(spec, out_dir, t0, version, backend, workers, ray_address, progres
             ray_address,
             _progress if progress else None,
             series,
+            compiled=lambda s: warmup.update(kernel_warmup_s=s),
         )
         bar = progress_bar(2 + len(exports), "outputs", "stage", progress)
         bar.set_postfix_str("statistics")
@@ -108,6 +110,8 @@ def _evaluate(spec, out_dir, t0, version, backend, workers, ray_address, progres
     wall = time.perf_counter() - t0  # runs, statistics and exports (the report follows)
     summary["run_counts"] = counts
     summary["wall_s"] = wall
+    if warmup:  # pool/ray: the kernels compiled (or loaded) once before the workers started
+        summary["kernel_warmup_s"] = warmup["kernel_warmup_s"]
     summary["code_version"] = version
     summary_text = json.dumps(summary, indent=1, sort_keys=False)
     atomic_write_text(out_path(out_dir, "summary.json"), summary_text)

@@ -180,7 +180,7 @@ def _run_output(spec: CampaignSpec, key: RunKey, keep_trace: bool, rec: Rollout,
 
 
 #: relative cost per simulated second of a driver type (for ordering batches only)
-_COST = {"mpc": 4.0, "learned": 2.0, "two_point": 1.5, "crossover": 1.5, "open_loop": 1.0}
+_COST = {"mpc": 2.5, "learned": 2.0, "two_point": 1.2, "crossover": 1.2, "open_loop": 1.0}
 
 
 def plan_batches(

@@ -133,3 +133,128 @@ def test_registry_batches_stateful_drivers_one_instance_per_car():
     human = build_batch_driver("two_point", 2, "relaxed", name="h")
     assert len({id(d) for d in human.drivers}) == 2 and human.name == "h"
     assert not human.privileged
+
+
+# -- campaigns as batches -----------------------------------------------------------------------
+CAMPAIGN = {
+    "name": "batched",
+    "reference": "baseline",
+    "configurations": ["baseline", "combi_lamp_vg"],
+    "drivers": {
+        "mpc": {"type": "mpc"},
+        "human": {"type": "two_point"},
+        "ol": {"type": "open_loop"},
+    },  # fmt: skip
+    "seeds": 3,
+    "min_pairs": 3,
+    "env": {"road_class": "A"},
+    "scenarios": {
+        "straight": {"scenario": "straight", "duration": 1.5, "drivers": ["mpc", "human"]},
+        "weave": {"scenario": "weave", "duration": 12.0, "drivers": ["ol"]},
+    },
+    "metrics": ["yaw_rate_rms", "steering_torque_rms", "sdlp", "weave_yaw_gain"],
+}
+
+
+def _rows(path):
+    from aerohandling.evaluation.store import ResultStore
+
+    with ResultStore(path) as st:
+        rows = st.metric_rows("batched")
+        runs = {(r["configuration"], r["driver"], r["scenario"], r["seed"]): r for r in st.runs()}
+    keyed = {
+        (r["configuration"], r["driver"], r["scenario"], r["seed"], r["metric"]): r["value"]
+        for r in rows
+    }
+    return keyed, runs
+
+
+def _same_values(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(
+        np.array_equal(np.float64(a[k]), np.float64(b[k]), equal_nan=True) for k in a
+    )
+
+
+def test_batched_campaign_stores_what_the_single_run_path_stores(tmp_path, monkeypatch):
+    import json
+
+    from aerohandling.evaluation import runner
+    from aerohandling.evaluation.campaign import CampaignSpec
+    from aerohandling.evaluation.store import ResultStore
+
+    spec = CampaignSpec.model_validate(CAMPAIGN)
+    data = spec.model_dump()
+    # the old path: every run alone through execute_run (LaneKeepEnv, one driver)
+    with ResultStore(tmp_path / "single.sqlite") as st:
+        singles = {}
+        for key in spec.runs("v"):
+            out = runner.execute_run(data, key, True)
+            st.write_run(out.result)
+            singles[key.as_tuple()] = out
+    # batched, interrupted after two runs of the first batch are stored, then resumed
+    real_write, writes = ResultStore.write_run, {"n": 0}
+
+    def write_then_stop(self, result):
+        writes["n"] += 1
+        if writes["n"] == 3:
+            raise KeyboardInterrupt
+        return real_write(self, result)
+
+    monkeypatch.setattr(ResultStore, "write_run", write_then_stop)
+    batches = []
+    real_batch = runner.execute_batch
+    monkeypatch.setattr(runner, "execute_batch", lambda d, jobs: batches.append(jobs) or
+                        real_batch(d, jobs))  # fmt: skip
+    out = tmp_path / "out"
+    out.mkdir()
+    with ResultStore(out / "results.sqlite") as st, pytest.raises(KeyboardInterrupt):
+        runner.run_campaign(spec, st, out, "v", backend="inline")
+    assert len(batches) == 1 and len(batches[0]) == 3
+    monkeypatch.setattr(ResultStore, "write_run", real_write)
+    batches.clear()
+    with ResultStore(out / "results.sqlite") as st:
+        counts = runner.run_campaign(spec, st, out, "v", backend="inline")
+    assert counts["ran"] == 16 and counts["skipped"] == 2 and counts["total"] == 18
+    # only the missing runs are batched again (the first batch's third with the rest of its
+    # group); no batch mixes scenario or driver
+    assert sorted(len(b) for b in batches) == [3, 3, 3, 3, 4]
+    assert all(len({(k.scenario, k.driver) for k, _ in b}) == 1 for b in batches)
+    a, runs_a = _rows(tmp_path / "single.sqlite")
+    b, runs_b = _rows(out / "results.sqlite")
+    assert len(a) == 12 * 3 + 6 and _same_values(a, b)  # straight: 3 metrics, weave: 1
+    for k, ra in runs_a.items():
+        rb = runs_b[k]
+        assert (ra["terminated"], ra["steps"]) == (rb["terminated"], rb["steps"])
+        ea, eb = json.loads(ra["extra"]), json.loads(rb["extra"])
+        da, db = ea.pop("driver_diagnostics", {}), eb.pop("driver_diagnostics", {})
+        assert ea == eb and da.keys() == db.keys()
+        # the MPC's solver counts per run (its solve times are wall time)
+        assert {k: v for k, v in da.items() if "time" not in k} == {
+            k: v for k, v in db.items() if "time" not in k
+        }
+    mpc_extra = json.loads(runs_b[("baseline", "mpc", "straight", 0)]["extra"])
+    assert mpc_extra["driver_diagnostics"]
+    # files per run as before: the trace and aero spectra equal the single run's
+    for key in spec.runs("v"):
+        single = singles[key.as_tuple()]
+        with np.load(runner.trace_path(out, key)) as z:
+            assert all(np.array_equal(z[c], single.trace[c]) for c in single.trace)
+        with np.load(runner.aero_psd_path(out, key)) as z:
+            assert all(np.array_equal(z[c], single.aero_psd[c]) for c in single.aero_psd)
+
+
+def test_plan_batches_splits_groups_for_the_workers_and_bounds_them():
+    from aerohandling.evaluation.campaign import CampaignSpec
+    from aerohandling.evaluation.runner import MAX_BATCH, plan_batches
+
+    spec = CampaignSpec.model_validate({**CAMPAIGN, "seeds": 40})
+    jobs = [(k, False) for k in spec.runs("v")]  # 3 groups of 80 runs
+    plan = plan_batches(spec, jobs, workers=2)
+    assert sorted(k.as_tuple() for b in plan for k, _ in b) == sorted(k.as_tuple() for k, _ in jobs)
+    assert max(len(b) for b in plan) <= min(MAX_BATCH, -(-240 // 8)) and len(plan) >= 8
+    # costliest first: 12 s open loop, then 1.5 s MPC, then 1.5 s human
+    assert list(dict.fromkeys(b[0][0].driver for b in plan)) == ["ol", "mpc", "human"]
+    assert [len(b) for b in plan_batches(spec, jobs[:5], workers=1)] == [2, 2, 1]
+    assert all(len(b) == 1 for b in plan_batches(spec, jobs, workers=2, max_batch=1))
+    with pytest.raises(ValueError, match="max_batch must be >= 1, got 0"):
+        plan_batches(spec, jobs, max_batch=0)

@@ -168,23 +168,24 @@ def test_interrupted_campaign_resumes_without_redoing(tmp_path, monkeypatch):
     import aerohandling.evaluation.runner as runner
 
     calls = {"n": 0}
-    real = runner.execute_run
+    real = runner.execute_batch
 
-    def flaky(data, key, keep):
+    def flaky(data, jobs):
         calls["n"] += 1
-        if calls["n"] == 5:
-            raise KeyboardInterrupt  # the user presses Ctrl-C during the fifth run
-        return real(data, key, keep)
+        if calls["n"] == 2:
+            raise KeyboardInterrupt  # the user presses Ctrl-C during the second batch
+        return real(data, jobs)
 
-    monkeypatch.setattr(runner, "execute_run", flaky)
+    # 12 runs inline: 4 batches of 3 (runner.plan_batches)
+    monkeypatch.setattr(runner, "execute_batch", flaky)
     out = tmp_path / "run"
     with pytest.raises(KeyboardInterrupt):
         evaluate(_spec(), out, backend="inline", progress=False)
     with ResultStore(out / "results.sqlite") as st:
-        assert len(st.runs("small")) == 4  # four finished runs survived intact
-    monkeypatch.setattr(runner, "execute_run", real)
+        assert len(st.runs("small")) == 3  # the first batch's three runs survived intact
+    monkeypatch.setattr(runner, "execute_batch", real)
     s = evaluate(_spec(), out, backend="inline", progress=False)
-    assert s["run_counts"]["skipped"] == 4 and s["run_counts"]["ran"] == 8
+    assert s["run_counts"]["skipped"] == 3 and s["run_counts"]["ran"] == 9
 
 
 def test_identical_configurations_are_unchanged(tmp_path):

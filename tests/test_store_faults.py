@@ -144,25 +144,25 @@ def test_disk_full_while_running_then_resume(tmp_path, capsys, monkeypatch):
     import aerohandling.evaluation.runner as runner
 
     campaign = _campaign(tmp_path)
-    real, calls, filler = runner.execute_run, {"n": 0}, []
+    real, calls, filler = runner.execute_batch, {"n": 0}, []
 
-    def fill_after_two(data, key, keep):
-        out = real(data, key, keep)
+    def fill_after_two(data, jobs):  # 6 runs inline: 3 batches of 2 (runner.plan_batches)
+        out = real(data, jobs)
         calls["n"] += 1
-        if calls["n"] == 3:  # two runs stored; the disk fills before the third is written
+        if calls["n"] == 2:  # two runs stored; the disk fills before the third is written
             filler.append(_fill(disk))
         return out
 
     with _tmpfs(tmp_path / "disk", "size=2m") as disk:
         out = disk / "out"
-        monkeypatch.setattr(runner, "execute_run", fill_after_two)
+        monkeypatch.setattr(runner, "execute_batch", fill_after_two)
         assert _evaluate(campaign, out) == 2
         err = capsys.readouterr().err
         assert "No space left on device" in err or "database or disk is full" in err
         assert "rerun the same command to resume" in err and "Traceback" not in err
         assert len(_stored_runs(out)) == 2  # the two finished runs are kept
         filler[0].unlink()  # space is freed
-        monkeypatch.setattr(runner, "execute_run", real)
+        monkeypatch.setattr(runner, "execute_batch", real)
         assert _evaluate(campaign, out) == 0
         assert "2 resumed from the store" in capsys.readouterr().out
         _assert_complete(out)
