@@ -13,7 +13,7 @@ from aerohandling.core.progress import progress_bar
 from .campaign import CampaignSpec, check_campaign, code_version, load_campaign
 from .perception import display_scale
 from .report import render_report
-from .runner import BACKENDS, run_campaign
+from .runner import BACKENDS, MAX_BATCH, run_campaign
 from .stats import claim_drivers, summarise, summary_json
 from .store import ResultStore, StoreError, out_dir_lock
 from .traces import SERIES, out_path
@@ -37,6 +37,7 @@ def evaluate(
     exports: tuple[str, ...] = ("csv", "parquet"),
     series: str = "all",
     wait: bool = False,
+    max_batch: int = MAX_BATCH,
 ) -> dict[str, Any]:
     """Run (or resume) a campaign into ``out`` and write its outputs; returns the summary.
 
@@ -51,7 +52,11 @@ def evaluate(
     holds ``out/.lock`` while this runs: a second process on the same folder is refused
     (StoreError naming the holder's pid), or with ``wait`` waits for it. A full disk or an
     unwritable file while running raises StoreError naming the file; the runs stored before
-    stay, and the same call resumes them."""
+    stay, and the same call resumes them.
+
+    Runs execute as batches of at most ``max_batch`` cars (one scenario and driver each,
+    :mod:`aerohandling.evaluation.runner`); 0 runs each alone (the per-run path), for
+    comparison: the stored metrics are the same either way."""
     if isinstance(campaign, CampaignSpec):
         spec, source = campaign, None
     else:
@@ -63,6 +68,8 @@ def evaluate(
         raise ValueError(f"unknown export format {bad[0]!r}: allowed {list(EXPORTS)}")
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: allowed {list(BACKENDS)}")
+    if isinstance(max_batch, bool) or not isinstance(max_batch, int) or max_batch < 0:
+        raise ValueError(f"max_batch must be an int >= 0 (0: no batches), got {max_batch!r}")
     check_campaign(spec, source)
     out_dir = check_writable_dir(out, "--out")
     t0 = time.perf_counter()
@@ -70,7 +77,7 @@ def evaluate(
     with out_dir_lock(out_dir, wait=wait):
         try:
             return _evaluate(spec, out_dir, t0, version, backend, workers, ray_address,
-                             progress, exports, series)  # fmt: skip
+                             progress, exports, series, max_batch)  # fmt: skip
         except OSError as err:  # writing an output: a full disk, a file turned read-only
             raise StoreError(
                 f"{err.filename or out_dir}: cannot write ({err.strerror or err}); the runs "
@@ -79,7 +86,7 @@ def evaluate(
 
 
 def _evaluate(spec, out_dir, t0, version, backend, workers, ray_address, progress, exports,
-              series) -> dict[str, Any]:  # fmt: skip
+              series, max_batch) -> dict[str, Any]:  # fmt: skip
     warmup: dict[str, float] = {}
     with ResultStore(out_path(out_dir, "results.sqlite")) as store:
         counts = run_campaign(
@@ -92,6 +99,7 @@ def _evaluate(spec, out_dir, t0, version, backend, workers, ray_address, progres
             ray_address,
             _progress if progress else None,
             series,
+            max_batch,
             compiled=lambda s: warmup.update(kernel_warmup_s=s),
         )
         bar = progress_bar(2 + len(exports), "outputs", "stage", progress)

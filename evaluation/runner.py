@@ -142,6 +142,12 @@ def _execute_batch(spec_data: dict[str, Any], jobs: list[Job]) -> list[RunOutput
     return outs
 
 
+def execute_runs(spec_data: dict[str, Any], jobs: list[Job]) -> list[RunOutput]:
+    """The runs of ``jobs`` one by one through :func:`execute_run` (the per-run path,
+    ``max_batch=0``: each run in its own ``LaneKeepEnv``)."""
+    return [execute_run(spec_data, key, keep) for key, keep in jobs]
+
+
 def _car_diagnostics(drv: Any, car: int) -> dict[str, float] | None:
     """Run-time figures of car ``car``'s driver: per car for a per-car batch (or a batch
     driver with ``car_diagnostics``), the batch driver's own otherwise."""
@@ -292,8 +298,9 @@ def run_campaign(
 ) -> dict[str, int]:
     """Run every run of ``spec`` that the store does not hold yet; returns counts. ``series``:
     which runs write their time series (``aerohandling.evaluation.traces``); ``max_batch``:
-    most cars per batch (:func:`plan_batches`; 1: every run alone); ``compiled``: called with
-    the seconds the kernel warm-up took in this process before pool or Ray workers start."""
+    most cars per batch (:func:`plan_batches`; 0: no batches, every run through
+    :func:`execute_run` as before batching); ``compiled``: called with the seconds the kernel
+    warm-up took in this process before pool or Ray workers start."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: allowed {list(BACKENDS)}")
     keys = spec.runs(code_version)
@@ -324,20 +331,23 @@ def run_campaign(
             bar.update(1)
 
     n_workers = 1 if backend == "inline" else workers or min(len(jobs), os.cpu_count() or 1)
-    batches = plan_batches(spec, jobs, n_workers, max_batch)
+    if max_batch == 0:
+        batches, execute = [[job] for job in jobs], execute_runs
+    else:
+        batches, execute = plan_batches(spec, jobs, n_workers, max_batch), execute_batch
     try:
         if backend == "inline" or not jobs:
             for batch in batches:
-                for out in execute_batch(data, batch):
+                for out in execute(data, batch):
                     finish(out)
         else:
             seconds = compile_kernels(spec)  # once here: workers then load, not compile
             if seconds is not None and compiled is not None:
                 compiled(seconds)
             if backend == "pool":
-                _run_pool(data, batches, finish, n_workers)
+                _run_pool(execute, data, batches, finish, n_workers)
             else:
-                _run_ray(data, batches, finish, workers, ray_address)
+                _run_ray(execute, data, batches, finish, workers, ray_address)
     finally:
         if bar is not None:
             bar.close()
@@ -362,7 +372,7 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, old)
 
 
-def _run_pool(data, batches, finish, workers: int) -> None:
+def _run_pool(execute, data, batches, finish, workers: int) -> None:
     n = min(workers, len(batches))
     # spawn: numba threads and torch do not survive fork reliably
     # workers ignore Ctrl-C (it reaches the whole process group): the parent alone stops,
@@ -371,7 +381,7 @@ def _run_pool(data, batches, finish, workers: int) -> None:
         max_workers=n, mp_context=get_context("spawn"), initializer=_ignore_sigint
     ) as ex:
         with _sigint_ignored():  # submit spawns the workers: they start ignoring it
-            pending = {ex.submit(execute_batch, data, batch) for batch in batches}
+            pending = {ex.submit(execute, data, batch) for batch in batches}
         try:
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -384,7 +394,7 @@ def _run_pool(data, batches, finish, workers: int) -> None:
             raise
 
 
-def _run_ray(data, batches, finish, workers: int | None, address: str | None) -> None:
+def _run_ray(execute, data, batches, finish, workers: int | None, address: str | None) -> None:
     try:
         import ray
     except ImportError:
@@ -399,7 +409,7 @@ def _run_ray(data, batches, finish, workers: int | None, address: str | None) ->
         ray.init(**kwargs)
         started = True
     try:
-        remote = ray.remote(num_cpus=1)(execute_batch)
+        remote = ray.remote(num_cpus=1)(execute)
         pending = [remote.remote(data, batch) for batch in batches]
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)

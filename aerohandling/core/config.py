@@ -13,6 +13,8 @@ Example entry::
 
 from __future__ import annotations
 
+import copy
+import functools
 import hashlib
 import math
 import os
@@ -188,11 +190,28 @@ def validate_mapping(data: Any, model: type[M], source: str) -> M:
 
 
 def read_yaml(path: str | Path) -> Any:
+    """The parsed content of a YAML file (a fresh copy: callers may change it). A file is
+    parsed once per version (path, size, mtime, ctime, inode): a campaign builds the same
+    vehicle, aero and profile files into every batch, and parsing costs ~50 ms a file."""
     p = Path(path)
     if p.is_dir():
         raise ConfigError(f"{p} is a folder: give a YAML file")
     if not p.is_file():
         raise ConfigError(f"{p}: file not found")
+    try:
+        st = p.stat()
+    except OSError:
+        return _parse_yaml(p)
+    version = (str(p.resolve()), st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino)
+    return copy.deepcopy(_parse_yaml_version(p, version))
+
+
+@functools.lru_cache(maxsize=256)
+def _parse_yaml_version(p: Path, version: tuple) -> Any:
+    return _parse_yaml(p)
+
+
+def _parse_yaml(p: Path) -> Any:
     try:
         with p.open(encoding="utf-8") as fh:
             return yaml.load(fh, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)

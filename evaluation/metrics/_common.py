@@ -6,6 +6,7 @@ a ``ValueError`` whose text starts with the argument's name.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -105,6 +106,14 @@ def check_band(band: Sequence[float], fs: float, name: str = "band") -> tuple[fl
     return lo, min(hi, nyq)
 
 
+@functools.lru_cache(maxsize=128)
+def _butter(order: int, wn: float | tuple[float, float], btype: str, fs: float) -> np.ndarray:
+    """The Butterworth SOS of a design, computed once (every run filters with the same few)."""
+    sos = signal.butter(order, wn, btype=btype, fs=fs, output="sos")
+    sos.flags.writeable = False
+    return sos
+
+
 def zero_phase_filter(
     x: np.ndarray, fs: float, band: tuple[float, float], order: int, name: str = "band"
 ) -> np.ndarray:
@@ -119,11 +128,11 @@ def zero_phase_filter(
     if lo == 0.0 and hi >= nyq:
         return x.copy()
     if lo == 0.0:
-        sos = signal.butter(order, hi, btype="lowpass", fs=fs, output="sos")
+        sos = _butter(order, hi, "lowpass", fs)
     elif hi >= nyq:
-        sos = signal.butter(order, lo, btype="highpass", fs=fs, output="sos")
+        sos = _butter(order, lo, "highpass", fs)
     else:
-        sos = signal.butter(order, (lo, hi), btype="bandpass", fs=fs, output="sos")
+        sos = _butter(order, (lo, hi), "bandpass", fs)
     padlen = min(x.size - 1, 3 * (2 * sos.shape[0] + 1))
     return signal.sosfiltfilt(sos, x, padlen=padlen)
 
