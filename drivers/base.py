@@ -94,6 +94,12 @@ class PerCarDriver:
         self.drivers = list(drivers)
         self.name = self.drivers[0].name
         self.privileged = bool(self.drivers[0].privileged)
+        mixed = [d.name for d in self.drivers if bool(d.privileged) != self.privileged]
+        if mixed:  # one info kind for the whole batch
+            raise ValueError(
+                f"PerCarDriver: drivers {mixed} differ from {self.name!r} in privileged "
+                f"(it is {self.privileged}); batch privileged and public drivers apart"
+            )
 
     def __len__(self) -> int:
         return len(self.drivers)

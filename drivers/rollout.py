@@ -149,6 +149,7 @@ class _Group:
         self.action = np.empty((n1, m))
         self.reward = np.empty((n1, m))
         self.active = np.ones(m, dtype=bool)
+        self.n_active = m
         self.steps = np.zeros(m, dtype=np.int64)
         self.terminated = np.zeros(m, dtype=bool)
 
@@ -158,6 +159,7 @@ class _Group:
         self.log(0, np.zeros(self.cars.size), np.zeros(self.cars.size))
         if self.n_steps == 0:
             self.active[:] = False
+            self.n_active = 0
         infos = [core.info(j, self.privileged, at_reset=True) for j in range(self.cars.size)]
         return core.observe(), infos
 
@@ -174,21 +176,25 @@ class _Group:
         """Step every car with ``action`` (m, 1) float32 (a finished car's row is ignored),
         record row ``k``, update ``infos`` of the cars still running; the observations."""
         core = self.core
-        act = np.where(self.active[:, None], action, np.float32(0.0))
-        obs, rew, term, _ = core.step(check_action(act, (self.cars.size, 1)))
-        self.log(k, act[:, 0], rew)
-        ended = self.active & term
-        self.terminated |= ended
-        self.steps[self.active] = k
-        if k >= self.n_steps:
-            ended = self.active.copy()
-        self.active &= ~ended
-        if ended.any() and self.active.any():
-            # a finished car restarts so that its state stays finite; its record has ended
-            core.reset_cars(np.flatnonzero(ended), self.seeds[ended])
-            obs = core.observe()
-        for j in np.flatnonzero(self.active):
-            infos[j] = core.info(int(j), self.privileged)
+        every = self.n_active == self.cars.size
+        if not every:
+            action = np.where(self.active[:, None], action, np.float32(0.0))
+        obs, rew, term, _ = core.step(check_action(action, (self.cars.size, 1)))
+        self.log(k, action[:, 0], rew)
+        if k >= self.n_steps or term.any():
+            ended = self.active.copy() if k >= self.n_steps else self.active & term
+            self.terminated |= self.active & term
+            self.steps[ended] = k
+            self.active &= ~ended
+            self.n_active = int(self.active.sum())
+            every = False
+            if ended.any() and self.n_active:
+                # a finished car restarts so that its state stays finite; its record has ended
+                core.reset_cars(np.flatnonzero(ended), self.seeds[ended])
+                obs = core.observe()
+        privileged = self.privileged
+        for j in range(self.cars.size) if every else np.flatnonzero(self.active).tolist():
+            infos[j] = core.info(j, privileged)
         return obs
 
     def rollout(self, j: int, driver_name: str) -> Rollout:
@@ -265,8 +271,11 @@ def rollout_batch(
         for j, car in enumerate(g.cars):
             infos[car] = gi[j]
     drv.reset_batch(infos, seeds)
+    single = len(groups) == 1  # the cars in order in one core: its arrays are the batch's
+    if single:
+        infos = ginfos[0]
     for k in range(1, max(g.n_steps for g in groups) + 1):
-        if not any(g.active.any() for g in groups):
+        if not any(g.n_active for g in groups):
             break
         actions = np.asarray(drv.act_batch(obs, infos))
         if actions.shape != (n, 1):
@@ -276,10 +285,13 @@ def rollout_batch(
             )
         actions = actions.astype(np.float32)
         for g, gi in zip(groups, ginfos, strict=True):
-            if not g.active.any():
+            if not g.n_active:
+                continue
+            if single:
+                obs = g.step(k, actions, gi)
                 continue
             obs[g.cars] = g.step(k, actions[g.cars], gi)
-            for j, car in enumerate(g.cars):
+            for j, car in enumerate(g.cars.tolist()):
                 infos[car] = gi[j]
     names = [d.name for d in drv.drivers] if isinstance(drv, PerCarDriver) else [drv.name] * n
     out: list[Any] = [None] * n

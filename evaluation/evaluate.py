@@ -87,7 +87,7 @@ def evaluate(
 
 def _evaluate(spec, out_dir, t0, version, backend, workers, ray_address, progress, exports,
               series, max_batch) -> dict[str, Any]:  # fmt: skip
-    warmup: dict[str, float] = {}
+    warmup: dict[str, Any] = {}
     with ResultStore(out_path(out_dir, "results.sqlite")) as store:
         counts = run_campaign(
             spec,
@@ -100,7 +100,7 @@ def _evaluate(spec, out_dir, t0, version, backend, workers, ray_address, progres
             _progress if progress else None,
             series,
             max_batch,
-            compiled=lambda s: warmup.update(kernel_warmup_s=s),
+            compiled=lambda s, c: warmup.update(kernel_warmup_s=s, kernels_compiled=c),
         )
         bar = progress_bar(2 + len(exports), "outputs", "stage", progress)
         bar.set_postfix_str("statistics")
@@ -119,7 +119,7 @@ def _evaluate(spec, out_dir, t0, version, backend, workers, ray_address, progres
     summary["run_counts"] = counts
     summary["wall_s"] = wall
     if warmup:  # pool/ray: the kernels compiled (or loaded) once before the workers started
-        summary["kernel_warmup_s"] = warmup["kernel_warmup_s"]
+        summary.update(warmup)
     summary["code_version"] = version
     summary_text = json.dumps(summary, indent=1, sort_keys=False)
     atomic_write_text(out_path(out_dir, "summary.json"), summary_text)

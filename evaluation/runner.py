@@ -56,7 +56,8 @@ AERO_PSD_SEGMENT_S = 10.0  # s: Welch segments of about 10 s resolve 0.1 Hz (St 
 MAX_BATCH = 32
 #: batches per worker that a campaign is split into at least (so no worker idles at the end)
 BATCHES_PER_WORKER = 4
-#: kernel warm-up longer than this (s) was a compile, not a load from the numba cache
+#: a kernel warm-up longer than this (s) was a compile, not a load from the numba cache (when
+#: the warm-up does not say itself)
 COMPILE_NOTE_S = 2.0
 Job = tuple[RunKey, bool]  # a run and whether it writes its time series
 
@@ -214,15 +215,18 @@ def plan_batches(
     return [b for _, _, b in batches]
 
 
-def compile_kernels(spec: CampaignSpec) -> float | None:
+def compile_kernels(spec: CampaignSpec) -> tuple[float, bool] | None:
     """Compile (or load from the numba cache) every kernel the campaign uses, in this
     process, before workers start (so they load them instead of compiling them all at
-    once); the seconds it took, or None where ``aerohandling.evaluation.warmup`` is absent."""
+    once): (seconds it took, whether anything compiled), or None where
+    ``aerohandling.evaluation.warmup`` is absent."""
     try:
-        from aerohandling.evaluation.warmup import compile_kernels as warm
+        from aerohandling.evaluation import warmup
     except ImportError:
         return None
-    return float(warm(spec))
+    seconds = float(warmup.compile_kernels(spec))
+    compiled = getattr(warmup, "last", {}).get("compiled")
+    return seconds, bool(seconds > COMPILE_NOTE_S if compiled is None else compiled)
 
 
 def aero_psd_path(out_dir: Path, key: RunKey) -> Path:
@@ -294,13 +298,13 @@ def run_campaign(
     progress: Callable[[int, int], Any] | None = None,
     series: str = "all",
     max_batch: int = MAX_BATCH,
-    compiled: Callable[[float], Any] | None = None,
+    compiled: Callable[[float, bool], Any] | None = None,
 ) -> dict[str, int]:
     """Run every run of ``spec`` that the store does not hold yet; returns counts. ``series``:
     which runs write their time series (``aerohandling.evaluation.traces``); ``max_batch``:
     most cars per batch (:func:`plan_batches`; 0: no batches, every run through
     :func:`execute_run` as before batching); ``compiled``: called with the seconds the kernel
-    warm-up took in this process before pool or Ray workers start."""
+    warm-up took in this process before pool or Ray workers start and whether it compiled."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: allowed {list(BACKENDS)}")
     keys = spec.runs(code_version)
@@ -341,9 +345,9 @@ def run_campaign(
                 for out in execute(data, batch):
                     finish(out)
         else:
-            seconds = compile_kernels(spec)  # once here: workers then load, not compile
-            if seconds is not None and compiled is not None:
-                compiled(seconds)
+            warm = compile_kernels(spec)  # once here: workers then load, not compile
+            if warm is not None and compiled is not None:
+                compiled(*warm)
             if backend == "pool":
                 _run_pool(execute, data, batches, finish, n_workers)
             else:

@@ -103,6 +103,8 @@ def test_zero_duration_and_bad_arguments_are_refused_by_name():
         PerCarDriver([OpenLoopDriver()] * 2).reset_batch([{}] * 3, [1, 2, 3])
     with pytest.raises(ValueError, match="at least one driver"):
         PerCarDriver([])
+    with pytest.raises(ValueError, match=r"drivers \['mpc'\] differ from 'open_loop' in priv"):
+        PerCarDriver([OpenLoopDriver(), build_driver("mpc")])
     with pytest.raises(ValueError, match=r"n >= 1 cars, got 0"):
         build_batch_driver("mpc", 0)
 
@@ -258,3 +260,69 @@ def test_plan_batches_splits_groups_for_the_workers_and_bounds_them():
     assert all(len(b) == 1 for b in plan_batches(spec, jobs, workers=2, max_batch=1))
     with pytest.raises(ValueError, match="max_batch must be >= 1, got 0"):
         plan_batches(spec, jobs, max_batch=0)
+
+
+def _tiny_campaign(tmp_path) -> str:
+    import yaml
+
+    spec = {**CAMPAIGN, "drivers": {"ol": {"type": "open_loop"}}, "seeds": 2, "min_pairs": 3}
+    spec["scenarios"] = {"straight": {"scenario": "straight", "duration": 0.5}}
+    spec["metrics"] = ["yaw_rate_rms"]
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return str(path)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_kernels_warm_once_in_the_parent_before_workers(tmp_path, monkeypatch, capsys, compiled):
+    import json
+    import sys
+    import types
+
+    from aerohandling.cli import main
+    from aerohandling.evaluation import runner
+
+    calls = []
+    fake = types.ModuleType("aerohandling.evaluation.warmup")
+    fake.last = {"compiled": compiled}
+
+    def compile_kernels(spec=None):
+        calls.append(("warm", spec.name))
+        return 12.34
+
+    fake.compile_kernels = compile_kernels
+    monkeypatch.setitem(sys.modules, "aerohandling.evaluation.warmup", fake)
+
+    def pool_here(execute, data, batches, finish, workers):  # no processes: the order counts
+        calls.append(("workers", workers))
+        for b in batches:
+            for out in execute(data, b):
+                finish(out)
+
+    monkeypatch.setattr(runner, "_run_pool", pool_here)
+    out = tmp_path / "out"
+    argv = ["evaluate", "--campaign", _tiny_campaign(tmp_path), "--out", str(out)]
+    assert main([*argv, "--workers", "2", "--no-progress", "--export", ""]) == 0
+    assert calls == [("warm", "batched"), ("workers", 2)]
+    text = capsys.readouterr().out
+    assert ("compiled the numba kernels in 12.3 s" in text) is compiled
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["kernel_warmup_s"] == 12.34 and doc["kernels_compiled"] is compiled
+    if not compiled:
+        return
+    # inline: no workers, no warm-up
+    calls.clear()
+    assert main([*argv[:-1], str(tmp_path / "o2"), "--backend", "inline", "--no-progress",
+                 "--export", ""]) == 0  # fmt: skip
+    assert calls == [] and "kernel_warmup_s" not in json.loads(
+        (tmp_path / "o2" / "summary.json").read_text()
+    )
+
+
+def test_evaluate_refuses_a_bad_max_batch_before_writing(tmp_path):
+    from aerohandling.evaluation.evaluate import evaluate
+
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match=rf"max_batch must be an int >= 0.*got {bad!r}"):
+            evaluate(_tiny_campaign(tmp_path), tmp_path / "x", max_batch=bad, progress=False)
+    assert not (tmp_path / "x").exists()

@@ -53,7 +53,6 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
         return cmd_ratings(args)
     from aerohandling.evaluation.evaluate import DEFAULT_OUT, evaluate, verdict_table
-    from aerohandling.evaluation.runner import COMPILE_NOTE_S
 
     exports = tuple(e for e in args.export.split(",") if e) if args.export else ()
     summary = evaluate(
@@ -73,10 +72,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         f"campaign {summary['campaign']}: {c['ran']} runs done, {c['skipped']} resumed from the "
         f"store, {c['terminated']} left the lane; {_elapsed(args):.1f} s"
     )
-    warm = summary.get("kernel_warmup_s")
-    if warm is not None and warm > COMPILE_NOTE_S:
-        print(f"first run on this machine: compiled the numba kernels in {warm:.1f} s (cached "
-              "for later runs and loaded by every worker)")  # fmt: skip
+    if summary.get("kernels_compiled"):
+        print(f"first run on this machine: compiled the numba kernels in "
+              f"{summary['kernel_warmup_s']:.1f} s (cached: later runs and every worker load "
+              "them)")  # fmt: skip
     print(verdict_table(summary))
     files = [f"{out}/summary.json", f"{out}/report.html", f"{out}/results.sqlite"]
     files += [f"{out}/metrics.{e}" for e in exports]
