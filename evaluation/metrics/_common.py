@@ -106,12 +106,15 @@ def check_band(band: Sequence[float], fs: float, name: str = "band") -> tuple[fl
     return lo, min(hi, nyq)
 
 
-@functools.lru_cache(maxsize=128)
 def _butter(order: int, wn: float | tuple[float, float], btype: str, fs: float) -> np.ndarray:
-    """The Butterworth SOS of a design, computed once (every run filters with the same few)."""
-    sos = signal.butter(order, wn, btype=btype, fs=fs, output="sos")
-    sos.flags.writeable = False
-    return sos
+    """The Butterworth SOS of a design (a copy: scipy's sosfilt wants it writable)."""
+    return _butter_design(order, wn, btype, fs).copy()
+
+
+@functools.lru_cache(maxsize=128)
+def _butter_design(order: int, wn: float | tuple[float, float], btype: str, fs: float):
+    # computed once: every run filters with the same few designs
+    return signal.butter(order, wn, btype=btype, fs=fs, output="sos")
 
 
 def zero_phase_filter(
