@@ -71,7 +71,7 @@ def _measure(campaign: str, workers: int, max_batch: int, env: dict[str, str]) -
 # function name fragments -> category of the profile breakdown (cumulative, outermost wins)
 _CATEGORIES = (
     ("env step (LaneKeepCore.step)", "lane_keep.py", "step"),
-    ("driver act", "base.py", "act_batch"),
+    ("driver act", "base.py", "act_batch"),  # PerCarDriver or a driver's own act_batch
     ("metrics, spectra, trace (per run)", "runner.py", "_run_output"),
     ("info dicts", "lane_keep.py", "info"),
     ("driver build", "registry.py", "build_batch_driver"),
@@ -109,7 +109,9 @@ def _profile(campaign: str) -> dict[str, dict[str, float]]:
         parts: dict[str, float] = {}
         for label, file, func in _CATEGORIES:
             parts[label] = sum(
-                v[3] for (f, _, fn), v in st.stats.items() if f.endswith(file) and fn == func
+                v[3]
+                for (f, _, fn), v in st.stats.items()
+                if fn == func and (f.endswith(file) or func == "act_batch")  # any batch driver
             )
         parts["info dicts"] = max(0.0, parts["info dicts"])
         # the glue of rollout_batch: its own time minus what is counted above

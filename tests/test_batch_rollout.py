@@ -291,7 +291,10 @@ def test_kernels_warm_once_in_the_parent_before_workers(tmp_path, monkeypatch, c
         return 12.34
 
     fake.compile_kernels = compile_kernels
+    import aerohandling.evaluation as evaluation_package
+
     monkeypatch.setitem(sys.modules, "aerohandling.evaluation.warmup", fake)
+    monkeypatch.setattr(evaluation_package, "warmup", fake, raising=False)  # if imported
 
     def pool_here(execute, data, batches, finish, workers):  # no processes: the order counts
         calls.append(("workers", workers))
