@@ -72,6 +72,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         f"campaign {summary['campaign']}: {c['ran']} runs done, {c['skipped']} resumed from the "
         f"store, {c['terminated']} left the lane; {_elapsed(args):.1f} s"
     )
+    if summary.get("kernels_compiled"):
+        print(f"first run on this machine: compiled the numba kernels in "
+              f"{summary['kernel_warmup_s']:.1f} s (cached: later runs and every worker load "
+              "them)")  # fmt: skip
     print(verdict_table(summary))
     files = [f"{out}/summary.json", f"{out}/report.html", f"{out}/results.sqlite"]
     files += [f"{out}/metrics.{e}" for e in exports]
