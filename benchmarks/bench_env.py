@@ -111,24 +111,40 @@ def single_rows(steps: int, hw_steps: int, repeats: int) -> dict[str, dict]:
     return out
 
 
+def lane_hold(obs: np.ndarray) -> np.ndarray:
+    """Steering-wheel rate actions (N, 1) that keep every car in its lane: a proportional
+    wheel-angle target from the offset and heading (obs columns 0, 1, 4), in numpy; costs
+    about 10 us per step for 1024 cars, inside the timed loop."""
+    target = -0.3 * obs[:, 0] - 6.0 * obs[:, 1]
+    return np.clip(2.0 * (target - obs[:, 4]), -1.0, 1.0)[:, None].astype(np.float32)
+
+
 def vector_rate(
-    n: int, steps: int, repeats: int, kernel: str | None, resets: list | None = None, **opts
+    n: int,
+    steps: int,
+    repeats: int,
+    kernel: str | None,
+    resets: list | None = None,
+    hold: bool = False,
+    **opts,
 ) -> float:
     """Vehicle-steps/s of the vector env; ``kernel``: force 'serial' or 'parallel' (None: as
-    ``use_parallel`` picks); ``resets`` (a list) gets the car resets per step of the runs."""
+    ``use_parallel`` picks); ``resets`` (a list) gets the car resets per step of the runs;
+    ``hold``: actions from :func:`lane_hold` (cars stay in the lane, no resets) instead of
+    constant uniform ones (cars leave the lane and reset, ~0.3-0.5 ms each in Python)."""
     saved = lane_keep._use_parallel
     if kernel is not None:
         lane_keep._use_parallel = lambda _n: kernel == "parallel"
     try:
         venv = LaneKeepVectorEnv(n, max_episode_steps=10**9, **opts)
-        venv.reset(seed=0)
+        obs, _ = venv.reset(seed=0)
         a = np.random.default_rng(0).uniform(-0.02, 0.02, (n, 1)).astype(np.float32)
-        venv.step(a)
+        obs = venv.step(lane_hold(obs) if hold else a)[0]
         ts, done = [], 0
         for _ in range(repeats):
             t0 = time.perf_counter()
             for _ in range(steps):
-                _, _, term, trunc, _ = venv.step(a)
+                obs, _, term, trunc, _ = venv.step(lane_hold(obs) if hold else a)
                 done += int(np.count_nonzero(term | trunc))
             ts.append(time.perf_counter() - t0)
         if resets is not None:
@@ -143,14 +159,16 @@ def vector_rows(repeats: int) -> dict[str, float]:
     vec, resets = {}, {}
     for tyres, steps in (("linear", 100), ("magic_formula", 30)):
         for kernel in ("serial", "parallel", None):
-            per_step: list[float] = []
-            rate = vector_rate(1024, steps, repeats, kernel, per_step, tyre_model=tyres)
-            vec[f"{tyres}/{kernel or 'default'}"] = rate / 1e6
-            resets[f"{tyres}/{kernel or 'default'}"] = per_step[0]
+            for hold in (False, True):
+                per_step: list[float] = []
+                rate = vector_rate(1024, steps, repeats, kernel, per_step, hold, tyre_model=tyres)
+                key = f"{tyres}/{kernel or 'default'}" + ("/held" if hold else "")
+                vec[key] = rate / 1e6
+                resets[key] = per_step[0]
     print("vector env N = 1024, M vehicle-steps/s (targets: linear >= 5, MF >= 1)")
     for key, val in vec.items():
         print(f"  {key:<28} {val:8.2f}   ({resets[key]:.2f} car resets per step)")
-    return vec
+    return {"rates": vec, "resets_per_step": resets}
 
 
 def main() -> None:
@@ -182,7 +200,9 @@ def main() -> None:
               f"{row.get('ratio_steps', float('nan')):6.2f} {row['sim_s_per_wall_s']:8.1f} "
               f"{row.get('ratio_sim_time', float('nan')):6.2f} "
               f"{row['resets_per_run']:>6}")  # fmt: skip
-    figures["vector_n1024_M_vehicle_steps_per_s"] = vector_rows(r)
+    vec = vector_rows(r)
+    figures["vector_n1024_M_vehicle_steps_per_s"] = vec["rates"]
+    figures["vector_n1024_resets_per_step"] = vec["resets_per_step"]
     figures["use_parallel_1024"] = bool(lane_keep._use_parallel(1024))
     if not args.no_record:
         print("recorded", record("env", figures, load_start))

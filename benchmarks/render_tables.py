@@ -143,11 +143,22 @@ def table_env(sec: dict) -> str:
                   "highway-env us/step", "ratio per step", "ratio per simulated second"],
                  rows)  # fmt: skip
     vec = sec.get("vector_n1024_M_vehicle_steps_per_s") or {}
+    resets = sec.get("vector_n1024_resets_per_step") or {}
     if vec:
-        vrows = [[TYRES.get(t, t), *(num(vec.get(f"{t}/{k}")) for k in
-                  ("default", "serial", "parallel"))] for t in TYRES]  # fmt: skip
-        out += "\n\n" + _table(["vector env N = 1024, M vehicle-steps/s", "default kernel",
-                                 "serial", "parallel"], vrows)  # fmt: skip
+        vrows = []
+        for t in TYRES:
+            for suffix, how in (("/held", "held in lane"), ("", "constant actions")):
+                if f"{t}/default{suffix}" not in vec:
+                    continue
+                vrows.append([TYRES.get(t, t), how, num(resets.get(f"{t}/default{suffix}")),
+                              *(num(vec.get(f"{t}/{k}{suffix}")) for k in
+                                ("default", "serial", "parallel"))])  # fmt: skip
+        out += "\n\n" + _table(["vector env N = 1024, M vehicle-steps/s", "actions",
+                                 "car resets per step", "default kernel", "serial", "parallel"],
+                                vrows)  # fmt: skip
+        out += ("\n\nHeld in lane: a proportional lane hold computed in numpy each step (in the "
+                "timed loop); constant actions: cars leave the lane and reset (a reset is "
+                "0.3-0.5 ms of Python per car).")  # fmt: skip
     return out
 
 

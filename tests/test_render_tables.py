@@ -128,8 +128,11 @@ SAMPLE = {  # the layouts the other benchmarks record (bench_env, bench_mpc, ...
             "highway-env/precomputed": {"us_per_step": 250.0},
             "highway-env/sample": {"us_per_step": 240.0},
         },
-        "vector_n1024_M_vehicle_steps_per_s": {"linear/default": 5.5, "linear/serial": 3.1,
+        "vector_n1024_M_vehicle_steps_per_s": {"linear/default/held": 5.5,
+                                               "linear/serial/held": 3.1,
+                                               "linear/default": 2.0,
                                                "magic_formula/parallel": 1.2},
+        "vector_n1024_resets_per_step": {"linear/default/held": 0.0, "linear/default": 1.5},
     },
     "mpc": {
         "controller_step": {"straight": {"median_us": 60.0, "p99_us": 250.0,
@@ -163,7 +166,8 @@ def test_the_other_benchmarks_sections_render(tmp_path):
         "| campaign setup (privileged info, road A) | `action_space.sample()` | 40.0 | 240 |"
         in text
     )
-    assert "| linear tyres | 5.50 | 3.10 | - |" in text
+    assert "| linear tyres | held in lane | 0 | 5.50 | 3.10 | - |" in text
+    assert "| linear tyres | constant actions | 1.50 | 2.00 | - | - |" in text
     assert "| straight | 60.0 | 250 | 300 | - | 5.00x | 90.0 % |" in text
     assert "| IPOPT, sparse multiple shooting | 7.70 | - | 110x |" in text
     assert "| act (compiled kernel) | 3.00 | 9.00 | 133x |" in text
