@@ -134,7 +134,7 @@ def vector_rate(
     constant uniform ones (cars leave the lane and reset, ~0.3-0.5 ms each in Python)."""
     saved = lane_keep._use_parallel
     if kernel is not None:
-        lane_keep._use_parallel = lambda _n: kernel == "parallel"
+        lane_keep._use_parallel = lambda _n, _light=False: kernel == "parallel"
     try:
         venv = LaneKeepVectorEnv(n, max_episode_steps=10**9, **opts)
         obs, _ = venv.reset(seed=0)
@@ -203,7 +203,10 @@ def main() -> None:
     vec = vector_rows(r)
     figures["vector_n1024_M_vehicle_steps_per_s"] = vec["rates"]
     figures["vector_n1024_resets_per_step"] = vec["resets_per_step"]
-    figures["use_parallel_1024"] = bool(lane_keep._use_parallel(1024))
+    figures["use_parallel_1024"] = {
+        "linear": bool(lane_keep._use_parallel(1024, True)),
+        "magic_formula": bool(lane_keep._use_parallel(1024)),
+    }
     if not args.no_record:
         print("recorded", record("env", figures, load_start))
 

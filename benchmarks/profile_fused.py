@@ -77,7 +77,7 @@ def profile(n: int, tyres: str, repeats: int) -> dict[str, float]:
         core.reset_cars(cars, seeds)
 
     saved = lane_keep._use_parallel
-    lane_keep._use_parallel = lambda _n: False
+    lane_keep._use_parallel = lambda _n, _light=False: False
     shell = LaneKeepVectorEnv(n, max_episode_steps=10**9, tyre_model=tyres)
     shell.reset(seed=0)  # as bench_env.py's vector rows: cars reset as they leave the lane
     resets = [0, 0]

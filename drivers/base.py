@@ -74,9 +74,18 @@ class BatchDriver(Protocol):
 
     def reset_batch(self, infos: Sequence[DriverInfo], seeds: Sequence[int]) -> None: ...
 
-    def act_batch(self, observations: np.ndarray, infos: Sequence[DriverInfo]) -> np.ndarray:
+    def act_batch(
+        self,
+        observations: np.ndarray,
+        infos: Sequence[DriverInfo],
+        active: np.ndarray | None = None,
+    ) -> np.ndarray:
         """(N, n_obs) float32 -> (N, 1) float32; row i bitwise equal to a single driver's act
-        on car i after reset(infos[i], seeds[i])."""
+        on car i after reset(infos[i], seeds[i]). ``active`` (N,) bool, or None for all: the
+        cars still driving; a finished car's row is ignored, and the driver must not act for it
+        (its state and run-time figures end where its run ended, as a single run's do).
+        :func:`~aerohandling.drivers.rollout.rollout_batch` passes ``active`` once a car has
+        finished, to drivers whose ``act_batch`` takes it."""
         ...
 
 
@@ -113,9 +122,16 @@ class PerCarDriver:
         for d, info, seed in zip(self.drivers, infos, seeds, strict=True):
             d.reset(info, seed=int(seed))
 
-    def act_batch(self, observations: np.ndarray, infos: Sequence[DriverInfo]) -> np.ndarray:
-        out = np.empty((len(self.drivers), 1), dtype=np.float32)
+    def act_batch(
+        self,
+        observations: np.ndarray,
+        infos: Sequence[DriverInfo],
+        active: np.ndarray | None = None,
+    ) -> np.ndarray:
+        out = np.zeros((len(self.drivers), 1), dtype=np.float32)
         for i, d in enumerate(self.drivers):
+            if active is not None and not active[i]:
+                continue  # its run has ended: no act, so its state and figures end there too
             a = np.asarray(d.act(observations[i], infos[i])).astype(np.float32)
             if a.size != 1:
                 raise ValueError(

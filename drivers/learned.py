@@ -33,6 +33,8 @@ from typing import Any, Literal
 import numba
 import numpy as np
 
+import aerohandling.core.numba_setup  # noqa: F401  (cache dir before the kernel below)
+
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
 DEFAULT_POLICY = POLICY_DIR / "lane_keep_ppo.zip"
 # the first shipped policy (straight-line lane keeping only), kept loadable: the teacher of
@@ -269,12 +271,13 @@ class _Loaded:
 
 
 # one entry per policy file and version: a worker loads each policy once, not once per run
-_CACHE: dict[tuple[str, int, int], _Loaded] = {}
+_CACHE: dict[tuple[str, int, int, int, int], _Loaded] = {}
 
 
 def _load(path: Path) -> _Loaded:
     st = path.stat()
-    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    # inode and ctime too: a file replaced with its old mtime kept (cp -p, rsync -t) is new
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns, st.st_ino, st.st_ctime_ns)
     hit = _CACHE.get(key)
     if hit is not None:
         return hit
@@ -447,15 +450,23 @@ class LearnedDriver:
             self.reset(info, seed)
 
     def act_batch(
-        self, observations: np.ndarray, infos: Sequence[dict[str, Any]] | None = None
+        self,
+        observations: np.ndarray,
+        infos: Sequence[dict[str, Any]] | None = None,
+        active: np.ndarray | None = None,
     ) -> np.ndarray:
         """Actions (N, 1) float32 for observations (N, n_obs); row i is bitwise equal to
-        :meth:`act` on row i alone (numba backend; torch: as its batched ``_predict``)."""
+        :meth:`act` on row i alone (numba backend: fixed-order loops per row; torch backend:
+        one ``_predict`` per row, since torch's batched kernels round differently from its
+        single-row ones). ``active`` is accepted and ignored: the policy keeps no per-car
+        state, and a finished car's row is not used."""
         obs = np.ascontiguousarray(observations, dtype=np.float32)
         if obs.ndim != 2 or obs.shape[1] != self.n_obs:
             raise self._shape_error(obs.shape)
         if self.net is None:
-            return self._act_torch(obs)
+            if obs.shape[0] == 0:
+                return np.empty((0, 1), dtype=np.float32)
+            return np.concatenate([self._act_torch(obs[i : i + 1]) for i in range(len(obs))])
         out = np.empty(obs.shape[0], dtype=np.float32)
         bad = self.net.actions(obs, out)
         if bad >= 0:

@@ -11,6 +11,7 @@ gives for the same driver, seed and options, bit for bit.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -126,6 +127,16 @@ def rollout(
             "driver": driver.name,
         },
     )
+
+
+def _takes_active(driver: BatchDriver) -> bool:
+    """Whether ``driver.act_batch`` takes the ``active`` mask (a BatchDriver written before it
+    existed does not: it keeps being asked for every car, finished ones included)."""
+    try:
+        params = inspect.signature(driver.act_batch).parameters
+    except (TypeError, ValueError):
+        return False
+    return "active" in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
 class _Group:
@@ -274,10 +285,17 @@ def rollout_batch(
     single = len(groups) == 1  # the cars in order in one core: its arrays are the batch's
     if single:
         infos = ginfos[0]
+    takes_active = _takes_active(drv)
+    active = np.ones(n, dtype=bool)
     for k in range(1, max(g.n_steps for g in groups) + 1):
         if not any(g.n_active for g in groups):
             break
-        actions = np.asarray(drv.act_batch(obs, infos))
+        if takes_active and sum(g.n_active for g in groups) < n:
+            for g in groups:
+                active[g.cars] = g.active
+            actions = np.asarray(drv.act_batch(obs, infos, active=active))
+        else:
+            actions = np.asarray(drv.act_batch(obs, infos))
         if actions.shape != (n, 1):
             raise ValueError(
                 f"driver {drv.name!r}: act_batch returned shape {actions.shape}; allowed "

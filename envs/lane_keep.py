@@ -460,7 +460,8 @@ class LaneKeepCore:
             act = np.ascontiguousarray(act)
         if self.open_loop and not self._schedule:
             self._steer[:] = self.steer_input(act)[0]
-        kernel = fused.step_parallel if self.n > 1 and _use_parallel(self.n) else fused.step_serial
+        parallel = self.n > 1 and _use_parallel(self.n, self.plant.integrator == "zoh")
+        kernel = fused.step_parallel if parallel else fused.step_serial
         F, C, I, obs, flags = self._F, self._C, self._I, self._obs, self._flags
         while status := kernel(F, C, I, obs, flags, act):
             self._rare_work(status)

@@ -112,12 +112,59 @@ def _execute_run(spec_data: dict[str, Any], key: RunKey, keep_trace: bool) -> Ru
     return _run_output(spec, key, keep_trace, rec, diag, t0)
 
 
+class BatchRunError(Exception):
+    """A run of a batch failed: ``original`` is its error, ``outputs`` the batch's other runs
+    (each run alone), to be stored before ``original`` is raised."""
+
+    def __init__(self, original: BaseException, outputs: list[RunOutput]) -> None:
+        super().__init__(str(original))
+        self.original, self.outputs = original, outputs
+
+    def __reduce__(self):  # pickled back from a pool worker with both parts
+        return (BatchRunError, (self.original, self.outputs))
+
+
 def execute_batch(spec_data: dict[str, Any], jobs: list[Job]) -> list[RunOutput]:
     """Run a batch of campaign runs (in any process): runs of one scenario and one driver,
     driven together, each output equal to :func:`execute_run` of its key. BLAS is held to one
-    thread, as there."""
+    thread, as there. When the batch fails, its runs go again one by one, so that one run's
+    fault costs no other run: the good ones come back in a :class:`BatchRunError` with the
+    failing run's own error (or, when every run succeeds alone, as the result)."""
     with threadpool_limits(limits=1, user_api="blas"):
-        return _execute_batch(spec_data, jobs)
+        try:
+            return _execute_batch(spec_data, jobs)
+        except Exception:
+            if len(jobs) == 1:
+                raise
+        outs: list[RunOutput] = []
+        first: Exception | None = None
+        for key, keep in jobs:
+            try:
+                outs.append(_execute_run(spec_data, key, keep))
+            except Exception as err:
+                first = first or err
+        if first is not None:
+            raise BatchRunError(first, outs)
+        return outs
+
+
+def _finish_batch(get: Callable[[], list[RunOutput]], finish: Callable[[RunOutput], Any]) -> None:
+    """Store the outputs ``get`` returns; of a failed batch, its good runs, then its error."""
+    try:
+        outs = get()
+    except BatchRunError as err:
+        for out in err.outputs:
+            finish(out)
+        raise err.original from None
+    except Exception as err:  # Ray wraps a task's error: its cause is ours
+        cause = getattr(err, "cause", None)
+        if not isinstance(cause, BatchRunError):
+            raise
+        for out in cause.outputs:
+            finish(out)
+        raise cause.original from None
+    for out in outs:
+        finish(out)
 
 
 def _execute_batch(spec_data: dict[str, Any], jobs: list[Job]) -> list[RunOutput]:
@@ -342,8 +389,7 @@ def run_campaign(
     try:
         if backend == "inline" or not jobs:
             for batch in batches:
-                for out in execute(data, batch):
-                    finish(out)
+                _finish_batch(lambda b=batch: execute(data, b), finish)
         else:
             warm = compile_kernels(spec)  # once here: workers then load, not compile
             if warm is not None and compiled is not None:
@@ -390,11 +436,17 @@ def _run_pool(execute, data, batches, finish, workers: int) -> None:
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for f in finished:
-                    for out in f.result():
-                        finish(out)
+                    _finish_batch(f.result, finish)
         except BaseException:  # a full disk, Ctrl-C: do not wait for the queued runs
             for f in pending:
                 f.cancel()
+            # nor for the running batches (their runs would not be stored): stop the workers,
+            # which write nothing themselves
+            ex.shutdown(wait=False, cancel_futures=True)
+            procs = getattr(ex, "_processes", None) or {}
+            for proc in list(procs.values()):
+                with contextlib.suppress(Exception):
+                    proc.terminate()
             raise
 
 
@@ -418,8 +470,7 @@ def _run_ray(execute, data, batches, finish, workers: int | None, address: str |
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
             for ref in ready:
-                for out in ray.get(ref):
-                    finish(out)
+                _finish_batch(lambda r=ref: ray.get(r), finish)
     finally:
         if started:
             ray.shutdown()

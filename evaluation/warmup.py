@@ -12,7 +12,8 @@ the campaign builds it (``act_batch`` too where the driver has it); a batched co
 and, where :func:`aerohandling.core.threads.use_parallel` would take the parallel kernels,
 one of that many cars; the bare plant with linear and magic-formula tyres, serial and
 parallel. Results are thrown away; nothing is written but numba's cache and a small record
-of which kernels it left cached (``$XDG_CACHE_HOME/aerohandling/numba/warmup.json``), which
+of which kernels it left cached (``warmup.json`` in
+``$XDG_CACHE_HOME/aerohandling/numba/<source hash>``, keyed by the CPU and thread setup), which
 lets the next campaign with the same driver modules skip all this while every kernel is
 still cached and current (:func:`cache_is_warm`).
 """
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import platform
 import time
 from pathlib import Path
 from typing import Any
@@ -48,7 +50,13 @@ DRIVER_MODULES = {
     "learned": "aerohandling.drivers.learned",
     "open_loop": "aerohandling.drivers.registry",
 }
-MARKER = "warmup.json"  # in threads.cache_dir(): the kernels a full warm-up left cached
+MARKER = "warmup.json"  # what a full warm-up left cached (see _marker_path)
+
+
+def _marker_path() -> Path:
+    """Per user and per version of the kernel sources (read now: a test's XDG_CACHE_HOME)."""
+    return threads.cache_dir() / threads.kernel_source_hash() / MARKER
+
 
 last: dict[str, Any] = {}  # the last call's figures: seconds, compiled (any cache miss), kernels
 
@@ -85,7 +93,24 @@ def _key(spec: CampaignSpec) -> str | None:
             return None
         mods.add(DRIVER_MODULES[d.type])
     root = Path(threads.__file__).resolve().parents[2]  # one entry per checkout / install
-    return f"{root}|" + ",".join(sorted(mods))
+    # and per CPU and thread setup: a cache shared between machines (an NFS home) holds
+    # kernels this CPU cannot load, and a warm-up with one thread compiled no parallel kernel
+    import numba
+
+    cpu = f"{platform.machine()} {numba.config.CPU_NAME or _cpu_name()}"
+    setup = f"threads={numba.config.NUMBA_NUM_THREADS} min_n={threads.min_parallel_n()}"
+    return f"{root}|{cpu}|{setup}|" + ",".join(sorted(mods))
+
+
+def _cpu_name() -> str:
+    """The host CPU and its features, as numba compiles for them."""
+    try:
+        import llvmlite.binding as ll
+        from numba.core import codegen
+
+        return f"{ll.get_host_cpu_name()} {codegen.get_host_cpu_features()}"
+    except Exception:  # llvmlite/numba internals moved: the machine name stands in
+        return platform.node()
 
 
 def _cached_kernels() -> dict[str, list[str]]:
@@ -101,7 +126,7 @@ def _cached_kernels() -> dict[str, list[str]]:
 
 def _read_marker() -> dict[str, Any]:
     try:
-        doc = json.loads((threads.cache_dir() / MARKER).read_text())
+        doc = json.loads(_marker_path().read_text())
     except (OSError, ValueError):
         return {}
     return doc if isinstance(doc, dict) else {}
@@ -121,7 +146,7 @@ def cache_is_warm(spec: CampaignSpec) -> bool:
         # the driver modules and every module the full warm-up found kernels in (some are
         # only imported when a core or driver is built)
         names = {n.rsplit(".", 1)[0] for n in [*seen.get("cached", []), *seen.get("empty", [])]}
-        for mod in sorted({"aerohandling.envs.lane_keep", *key.split("|", 1)[1].split(","),
+        for mod in sorted({"aerohandling.envs.lane_keep", *key.rsplit("|", 1)[1].split(","),
                            *names}):  # fmt: skip
             importlib.import_module(mod)
         now = _cached_kernels()
@@ -137,8 +162,8 @@ def _write_marker(spec: CampaignSpec) -> None:
     doc = _read_marker()
     doc[key] = _cached_kernels()
     try:
-        threads.cache_dir().mkdir(parents=True, exist_ok=True)
-        atomic_write_text(threads.cache_dir() / MARKER, json.dumps(doc, indent=1) + "\n")
+        _marker_path().parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(_marker_path(), json.dumps(doc, indent=1) + "\n")
     except OSError:  # a read-only home: the next campaign warms up again, nothing lost
         pass
 

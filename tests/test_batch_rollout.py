@@ -90,6 +90,31 @@ def test_cars_that_terminate_early_stop_recording_like_single_runs():
     assert batched[1]["t"].size == batched[1].steps + 1
 
 
+class _Counting(_Constant):
+    """A constant steer that counts its act calls (a driver's run-time figure)."""
+
+    def reset(self, info, seed=None):
+        self.calls = 0
+
+    def act(self, observation, info):
+        self.calls += 1
+        return super().act(observation, info)
+
+
+def test_a_finished_car_is_not_driven_on():
+    # the 0.3 car leaves the lane within a second of a 9 s lane change, the steering-free one
+    # on the straight drives on: the first driver is asked no more, so its figures are those of
+    # its run alone
+    drivers = [_Counting(0.3), _Counting(0.0)]
+    opts = _options("lane_change", ["baseline"]) + _options("straight", ["baseline"])
+    out = rollout_batch(drivers, [2, 3], 9.0, opts)
+    alone = _Counting(0.3)
+    single = rollout(alone, 2, 9.0, **opts[0])
+    _assert_same(single, out[0])
+    assert out[0].terminated and not out[1].terminated
+    assert drivers[0].calls == alone.calls == out[0].steps < out[1].steps == drivers[1].calls
+
+
 def test_zero_duration_and_bad_arguments_are_refused_by_name():
     (r,) = rollout_batch([OpenLoopDriver()], [3], 0.001, _options("straight")[:1])
     assert r.steps == 0 and r["t"].tolist() == [0.0]

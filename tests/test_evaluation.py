@@ -188,6 +188,43 @@ def test_interrupted_campaign_resumes_without_redoing(tmp_path, monkeypatch):
     assert s["run_counts"]["skipped"] == 3 and s["run_counts"]["ran"] == 9
 
 
+def test_a_failing_run_costs_its_batch_mates_nothing(tmp_path, monkeypatch):
+    import pickle
+
+    import aerohandling.evaluation.runner as runner
+
+    real_batch, real_run = runner._execute_batch, runner._execute_run
+
+    def bad(key):
+        return key.seed == 1 and key.configuration == "combi_lamp_vg"
+
+    def batch(data, jobs):
+        if any(bad(k) for k, _ in jobs):
+            raise ValueError("driver fault in one car")
+        return real_batch(data, jobs)
+
+    def run(data, key, keep):
+        if bad(key):
+            raise ValueError(f"driver fault: seed {key.seed}")
+        return real_run(data, key, keep)
+
+    monkeypatch.setattr(runner, "_execute_batch", batch)
+    monkeypatch.setattr(runner, "_execute_run", run)
+    out = tmp_path / "run"
+    with pytest.raises(ValueError, match="driver fault: seed 1"):  # the failing run's own error
+        evaluate(_spec(), out, backend="inline", progress=False)
+    with ResultStore(out / "results.sqlite") as st:
+        stored = {(r["configuration"], r["seed"]) for r in st.runs("small")}
+    # every run of the failing batch but the bad one was stored (the batches before it too)
+    assert ("combi_lamp_vg", 1) not in stored and len(stored) >= 2
+    mates = [k for b in runner.plan_batches(_spec(), [(k, False) for k in _spec().runs("v")], 1)
+             if any(bad(k) for k, _ in b) for k, _ in b if not bad(k)]  # fmt: skip
+    assert mates and all((k.configuration, k.seed) in stored for k in mates)
+    # the error crosses a process boundary whole (pool workers)
+    err = pickle.loads(pickle.dumps(runner.BatchRunError(ValueError("x"), [])))
+    assert isinstance(err.original, ValueError) and err.outputs == []
+
+
 def test_identical_configurations_are_unchanged(tmp_path):
     spec = _spec(configurations=["baseline", "combi_lamp_vg"], seeds=3)
     # the same configuration under two names: a store with duplicated baseline rows

@@ -35,7 +35,9 @@ def _batch(n, steps, opts, seed, kernel=None, monkeypatch=None):
     from aerohandling.envs.vector import LaneKeepVectorEnv
 
     if kernel is not None:
-        monkeypatch.setattr(lane_keep, "_use_parallel", lambda _n: kernel == "parallel")
+        monkeypatch.setattr(
+            lane_keep, "_use_parallel", lambda _n, _light=False: kernel == "parallel"
+        )
     venv = LaneKeepVectorEnv(n, **opts)
     obs, _ = venv.reset(seed=seed)
     acts = np.random.default_rng(seed).uniform(-0.3, 0.3, (steps, n, 1)).astype(np.float32)

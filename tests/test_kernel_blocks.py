@@ -111,7 +111,7 @@ def _run(n, seeds, acts, kernel, monkeypatch):
     from aerohandling.envs import lane_keep
     from aerohandling.envs.vector import LaneKeepVectorEnv
 
-    monkeypatch.setattr(lane_keep, "_use_parallel", lambda _n: kernel == "parallel")
+    monkeypatch.setattr(lane_keep, "_use_parallel", lambda _n, _light=False: kernel == "parallel")
     venv = LaneKeepVectorEnv(n, tyre_model="linear", max_episode_steps=10**6, **CAMPAIGN)
     obs, _ = venv.reset(seed=list(seeds))
     out = [(obs, np.zeros(n), venv.state)]

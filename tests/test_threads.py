@@ -65,6 +65,8 @@ def test_use_parallel_default_threshold(monkeypatch):
     assert not threads.use_parallel(1)
     assert not threads.use_parallel(threads.DEFAULT_MIN_N - 1)
     assert threads.use_parallel(threads.DEFAULT_MIN_N)
+    # a light kernel (the linear plant's exact ZOH) stays serial unless asked for
+    assert not threads.use_parallel(100_000, light=True)
     # the plant's default follows it
     small = VehiclePlant(load_vehicle(), 3)
     assert small._parallel is False
@@ -78,6 +80,7 @@ def test_use_parallel_honours_the_environment(monkeypatch):
     assert not threads.use_parallel(100_000)
     _set(monkeypatch, "AEROHANDLING_PARALLEL", "1")
     assert threads.use_parallel(2) and not threads.use_parallel(1)
+    assert threads.use_parallel(2, light=True)
     monkeypatch.setenv("AEROHANDLING_PARALLEL", "0")  # read once: no effect until refresh()
     assert threads.use_parallel(2)
     monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", 1)  # a user's NUMBA_NUM_THREADS=1
@@ -136,15 +139,50 @@ def test_configure_sets_passive_openmp_first_and_keeps_user_choices(tmp_path):
     assert untouched["omp"] is None and untouched["prio"][0] == "tbb"
 
 
-def test_read_only_package_caches_in_the_per_user_dir(tmp_path):
+def test_kernels_cache_per_user_in_a_folder_per_source_version(tmp_path):
     code = (
-        "import json; from aerohandling.core import threads;"
-        "threads._package_writable = lambda: False; c = threads.configure();"
-        "import numba; print(json.dumps([c['cache_dir'], numba.config.CACHE_DIR]))"
+        "import json; from aerohandling.core import threads; c = threads.configure();"
+        "import numba; print(json.dumps([c['cache_dir'], numba.config.CACHE_DIR,"
+        " threads.kernel_source_hash()]))"
     )
     base = {k: v for k, v in os.environ.items() if k not in ENV_KEYS}
     res = subprocess.run([sys.executable, "-c", code], env={**base, "XDG_CACHE_HOME":
                          str(tmp_path)}, capture_output=True, text=True, check=True)  # fmt: skip
-    (chosen, source), cache = json.loads(res.stdout)
-    want = str(tmp_path / "aerohandling" / "numba")
+    (chosen, source), cache, digest = json.loads(res.stdout)
+    want = str(tmp_path / "aerohandling" / "numba" / digest)
     assert chosen == want and source == "aerohandling" and cache == want
+    assert len(digest) == 16 and digest == threads.kernel_source_hash()
+
+
+def test_source_hash_covers_the_files_kernels_call_into(tmp_path, monkeypatch):
+    # a copy of the kernel folders: an edit to the plant (which the fused env kernels call)
+    # or to a constant they read (scenarios) gives another cache folder
+    import shutil
+
+    root, pkg = threads._source_root()
+    for f in (*threads._KERNEL_FOLDERS, "drivers", "evaluation", "identification"):
+        shutil.copytree(root / f, tmp_path / f, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(pkg, tmp_path / "aerohandling", ignore=shutil.ignore_patterns(
+        "__pycache__", "*.yaml", "*.csv*", "*.zip"))  # fmt: skip
+    monkeypatch.setattr(threads, "_source_root", lambda: (tmp_path, tmp_path / "aerohandling"))
+    before = threads.kernel_source_hash()
+    assert before == threads.kernel_source_hash()
+    for rel in ("vehicle/plant.py", "envs/scenarios.py", "drivers/learned.py"):
+        f = tmp_path / rel
+        text = f.read_text()
+        f.write_text(text + "\n# edited\n")
+        assert threads.kernel_source_hash() != before, rel
+        f.write_text(text)
+    assert threads.kernel_source_hash() == before
+    # a file without kernels outside the kernel folders does not count
+    mpc = tmp_path / "drivers" / "mpc.py"
+    mpc.write_text(mpc.read_text() + "\n# edited\n")
+    assert threads.kernel_source_hash() == before
+
+
+def test_a_users_value_set_after_the_parent_configured_is_the_users():
+    parent = _configure_in_child({})
+    # the parent's record travels to the child; a value the user changed since is theirs
+    child = _configure_in_child({"OMP_WAIT_POLICY": "ACTIVE",
+                                 "AEROHANDLING_THREADS_DEFAULTS": parent["ours"]})  # fmt: skip
+    assert child["omp"] == "ACTIVE" and child["chosen"]["omp_wait_policy"] == ["ACTIVE", "user"]

@@ -35,7 +35,8 @@ def test_compile_kernels_compiles_every_plant_kernel_then_only_checks(tmp_path, 
         assert kernel.signatures, kernel  # compiled (or loaded) in this process
     if warmup.threads.num_threads() > 1:
         assert pl._step_rk4_parallel.signatures and pl._step_zoh_parallel.signatures
-    marker = tmp_path / "aerohandling" / "numba" / warmup.MARKER
+    marker = tmp_path / "aerohandling" / "numba" / warmup.threads.kernel_source_hash()
+    marker = marker / warmup.MARKER
     assert marker.is_file()
     # the same driver modules again: every kernel still cached and current, only checked
     warmup.compile_kernels(spec)

@@ -644,7 +644,8 @@ class PlantOptions:
     integrator: Literal["auto", "rk4", "zoh"] = "auto"
     substeps: int = 2  # RK4 sub-steps per control step
     dt: float = 0.01  # control step, s
-    # None: the parallel kernel where aerohandling.core.threads.use_parallel(N) says so
+    # None: the parallel kernel where aerohandling.core.threads.use_parallel(N, light) says so
+    # (light: the exact-ZOH linear plant)
     parallel: bool | None = None
 
 
@@ -690,7 +691,7 @@ class VehiclePlant:
             # outputs are affine: y = C x + D u + y0 (static axle loads)
             _, y0 = evaluate(np.zeros((1, N_X)), np.zeros((1, N_U)), row)
             self._zoh = (ad, bd, self.linear_model.C.copy(), self.linear_model.D.copy(), y0[0])
-        parallel = o.parallel if o.parallel is not None else use_parallel(n)
+        parallel = o.parallel if o.parallel is not None else use_parallel(n, light=linear)
         self._parallel = bool(parallel) and numba.config.NUMBA_NUM_THREADS > 1
         self.reset()
 

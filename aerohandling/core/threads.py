@@ -21,6 +21,8 @@ Imports no numerical module unless numba is already imported (the CLI's help sta
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import sys
 from pathlib import Path
@@ -42,40 +44,83 @@ ENV_THREADS = "AEROHANDLING_THREADS"
 _configured: dict[str, Any] | None = None
 
 
-# the variables configure() set itself: a child process (pool worker) inherits them, and
-# must not take them for a user's choice
+# the variables configure() set itself, with their values (JSON): a child process (pool
+# worker) inherits them and must not take them for a user's choice; a value that differs from
+# the recorded one is the user's (set in between, e.g. for one child process)
 _OURS = "AEROHANDLING_THREADS_DEFAULTS"
 
 
+def _ours() -> dict[str, str]:
+    try:
+        doc = json.loads(os.environ.get(_OURS, "") or "{}")
+    except ValueError:
+        return {}
+    return doc if isinstance(doc, dict) else {}
+
+
 def _user_set(name: str) -> bool:
-    ours = os.environ.get(_OURS, "").split()
-    return bool(os.environ.get(name, "").strip()) and name not in ours
+    value = os.environ.get(name, "")
+    return bool(value.strip()) and _ours().get(name) != value
 
 
 def _set_ours(name: str, value: str) -> None:
     os.environ[name] = value
-    ours = os.environ.get(_OURS, "").split()
-    os.environ[_OURS] = " ".join(dict.fromkeys([*ours, name]))
+    os.environ[_OURS] = json.dumps({**_ours(), name: value}, sort_keys=True)
 
 
 def cache_dir() -> Path:
-    """The per-user numba cache dir: ``$XDG_CACHE_HOME/aerohandling/numba`` (default
-    ``~/.cache/aerohandling/numba``)."""
+    """The per-user numba cache root: ``$XDG_CACHE_HOME/aerohandling/numba`` (default
+    ``~/.cache/aerohandling/numba``); kernels go to :func:`kernel_cache_dir` below it."""
     base = os.environ.get("XDG_CACHE_HOME", "").strip() or str(Path.home() / ".cache")
     return Path(base) / "aerohandling" / "numba"
 
 
-def _package_writable() -> bool:
-    """Whether numba can cache beside the sources (``__pycache__`` of the kernel modules)."""
-    here = Path(__file__).resolve().parent
-    # the kernel modules' folders: installed beside aerohandling/ in a wheel, at the
-    # checkout's top level in an editable install (package-dir mapping)
-    for root in (here.parent, here.parent.parent):
-        d = root / "vehicle"
-        if d.is_dir():
-            pc = d / "__pycache__"
-            return os.access(pc if pc.is_dir() else d, os.W_OK)
-    return os.access(here, os.W_OK)
+# the package folders kernels take functions and constants from (every layer a kernel may
+# call into); any other source file counts when it defines a kernel itself
+_KERNEL_FOLDERS = ("vehicle", "aero_models", "envs")
+
+
+def _source_root() -> tuple[Path, Path]:
+    """(the folder holding the mapped package folders, the aerohandling/ folder): the
+    checkout's top level in an editable install, aerohandling/ itself in a wheel."""
+    pkg = Path(__file__).resolve().parent.parent
+    for root in (pkg, pkg.parent):
+        if (root / "vehicle").is_dir():
+            return root, pkg
+    return pkg, pkg
+
+
+def kernel_source_hash() -> str:
+    """sha256 (16 hex digits) of the sources compiled kernels are built from: every file of
+    the vehicle, aero-model and env folders and of ``aerohandling/core``, and every other
+    package file that defines a kernel. Numba checks a cached kernel only against its own
+    file's time stamp, so a kernel that calls into another file (the fused env step calls the
+    plant's) would keep stale code after that file changed; a cache dir per source version
+    cannot."""
+    root, pkg = _source_root()
+    h = hashlib.sha256()
+    folders = [root / f for f in _KERNEL_FOLDERS] + [pkg / "core"]
+    others = [root / f for f in ("drivers", "evaluation", "identification")] + [pkg]
+    files: set[Path] = set()
+    for f in folders:
+        files.update(f.rglob("*.py"))
+    for f in others:
+        for py in f.rglob("*.py"):
+            if py not in files and "njit" in py.read_text(encoding="utf-8", errors="replace"):
+                files.add(py)
+    for py in sorted(files):
+        h.update(str(py.relative_to(root)).encode())
+        h.update(b"\0")
+        h.update(py.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def kernel_cache_dir() -> Path:
+    """Where this process caches compiled kernels: a user's ``NUMBA_CACHE_DIR`` as set, else
+    :func:`cache_dir` / :func:`kernel_source_hash` (one folder per source version, shared by
+    every process and worker on the machine)."""
+    configure()
+    return Path(_configured["cache_dir"][0]) if _configured else cache_dir()
 
 
 def configure() -> dict[str, Any]:
@@ -99,17 +144,16 @@ def configure() -> dict[str, Any]:
     if _user_set("OMP_WAIT_POLICY"):
         chosen["omp_wait_policy"] = (os.environ["OMP_WAIT_POLICY"].strip(), "user")
     else:
-        # only read by an OpenMP layer (a user's NUMBA_THREADING_LAYER=omp): never spin
+        # process-wide: numba's OpenMP layer and any other OpenMP runtime loaded later (torch,
+        # BLAS) read it; sleeping rather than spinning is what a shared machine wants of all
         _set_ours("OMP_WAIT_POLICY", "PASSIVE")
         chosen["omp_wait_policy"] = ("PASSIVE", "aerohandling")
     if _user_set("NUMBA_CACHE_DIR"):
         chosen["cache_dir"] = (os.environ["NUMBA_CACHE_DIR"].strip(), "user")
-    elif not _package_writable():
-        d = cache_dir()
+    else:
+        d = cache_dir() / kernel_source_hash()
         _set_ours("NUMBA_CACHE_DIR", str(d))
         chosen["cache_dir"] = (str(d), "aerohandling")
-    else:
-        chosen["cache_dir"] = ("__pycache__ beside the sources", "numba")
     if "numba" in sys.modules:  # imported before us: numba read its config already
         import numba
 
@@ -150,7 +194,7 @@ def min_parallel_n() -> int:
     return _parse_min_n(os.environ.get(ENV_PARALLEL), os.environ.get(ENV_MIN_N))
 
 
-_policy: tuple[int, int] | None = None  # (min_parallel_n, num_threads), read on first use
+_policy: tuple[int, int, bool] | None = None  # (min_parallel_n, num_threads, forced) on first use
 
 
 def refresh() -> None:
@@ -171,15 +215,22 @@ def num_threads() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 
 
-def use_parallel(n: int) -> bool:
+def use_parallel(n: int, light: bool = False) -> bool:
     """Whether an ``n``-car kernel should take its parallel variant on this machine now:
     more than one thread available and ``n`` at least :func:`min_parallel_n` (both read on
-    the first call; :func:`refresh` reads them again)."""
+    the first call; :func:`refresh` reads them again). ``light``: a kernel of a few tens of ns
+    per car (the exact-ZOH linear plant), parallel only where ``AEROHANDLING_PARALLEL=1``
+    asks for it: measured at N = 64-1024 (``bench_plant.py``), its parallel variant ran at
+    0.6-0.87x the serial one idle and 0.45-0.87x beside two busy loops, while the MF plant's
+    gained 1.9-2.1x idle and 1.0-1.7x loaded."""
     global _policy
     if n < 1:
         raise ValueError(f"number of cars n must be >= 1, got {n}")
     if _policy is None:
-        _policy = (min_parallel_n(), num_threads())
+        forced = os.environ.get(ENV_PARALLEL, "").strip() == "1"
+        _policy = (min_parallel_n(), num_threads(), forced)
+    if light and not _policy[2]:
+        return False
     return n >= _policy[0] and _policy[1] > 1
 
 
