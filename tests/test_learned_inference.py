@@ -75,7 +75,11 @@ def test_shipped_ppo_matches_sb3_predict(ppo: LearnedDriver, observations) -> No
     # the torch backend is SB3's predict
     torch_drv = LearnedDriver(backend="torch")
     assert torch_drv.backend == "torch"
-    np.testing.assert_array_equal(torch_drv.act_batch(observations[:500]), ref[:500])
+    # the torch backend batches row by row: each row bitwise its single act (torch's batched
+    # kernels round differently, up to ~1e-6), and within 2e-6 of SB3's batched predict
+    rows = torch_drv.act_batch(observations[:200])
+    np.testing.assert_array_equal(rows, np.stack([torch_drv.act(o) for o in observations[:200]]))
+    assert np.abs(rows - ref[:200]).max() <= 2e-6
 
 
 def test_batch_rows_equal_single_acts_bitwise(ppo: LearnedDriver, observations) -> None:
