@@ -261,7 +261,9 @@ def table_plant(sec: dict) -> str:
     if pol:
         out += (f"\n\nThreading policy: layer {pol.get('threading_layer')}, OpenMP wait "
                 f"{pol.get('omp_wait_policy')}, parallel kernel from N = "
-                f"{pol.get('min_parallel_n')} cars, {pol.get('num_threads')} threads.")  # fmt: skip
+                f"{pol.get('min_parallel_n')} cars for MF tyres (the exact-ZOH linear plant "
+                f"stays serial, as its rows above show it must), {pol.get('num_threads')} "
+                "threads.")  # fmt: skip
     return out
 
 
