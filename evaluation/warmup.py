@@ -55,7 +55,7 @@ MARKER = "warmup.json"  # what a full warm-up left cached (see _marker_path)
 
 def _marker_path() -> Path:
     """Per user and per version of the kernel sources (read now: a test's XDG_CACHE_HOME)."""
-    return threads.cache_dir() / threads.kernel_source_hash() / MARKER
+    return threads.cache_dir() / threads.source_hash() / MARKER
 
 
 last: dict[str, Any] = {}  # the last call's figures: seconds, compiled (any cache miss), kernels

@@ -70,7 +70,7 @@ def _set_ours(name: str, value: str) -> None:
 
 def cache_dir() -> Path:
     """The per-user numba cache root: ``$XDG_CACHE_HOME/aerohandling/numba`` (default
-    ``~/.cache/aerohandling/numba``); kernels go to :func:`kernel_cache_dir` below it."""
+    ``~/.cache/aerohandling/numba``); kernels go to ``<root>/<source_hash()>``."""
     base = os.environ.get("XDG_CACHE_HOME", "").strip() or str(Path.home() / ".cache")
     return Path(base) / "aerohandling" / "numba"
 
@@ -115,12 +115,17 @@ def kernel_source_hash() -> str:
     return h.hexdigest()[:16]
 
 
-def kernel_cache_dir() -> Path:
-    """Where this process caches compiled kernels: a user's ``NUMBA_CACHE_DIR`` as set, else
-    :func:`cache_dir` / :func:`kernel_source_hash` (one folder per source version, shared by
-    every process and worker on the machine)."""
-    configure()
-    return Path(_configured["cache_dir"][0]) if _configured else cache_dir()
+_source_hash: str | None = None
+
+
+def source_hash() -> str:
+    """:func:`kernel_source_hash` of this process's sources, computed once (about 5 ms of
+    file reading): :func:`configure` names the cache folder after it, the warm-up record
+    lives beside it."""
+    global _source_hash
+    if _source_hash is None:
+        _source_hash = kernel_source_hash()
+    return _source_hash
 
 
 def configure() -> dict[str, Any]:
@@ -151,7 +156,7 @@ def configure() -> dict[str, Any]:
     if _user_set("NUMBA_CACHE_DIR"):
         chosen["cache_dir"] = (os.environ["NUMBA_CACHE_DIR"].strip(), "user")
     else:
-        d = cache_dir() / kernel_source_hash()
+        d = cache_dir() / source_hash()
         _set_ours("NUMBA_CACHE_DIR", str(d))
         chosen["cache_dir"] = (str(d), "aerohandling")
     if "numba" in sys.modules:  # imported before us: numba read its config already
