@@ -37,6 +37,17 @@ ScenarioName = Literal["straight", "oval", "crosswind_gust", "lane_change"]
 OVAL_LAP = 5000.0  # m, about; start distances wrap on the periodic lane
 
 
+def _ordered_within(
+    v: tuple[float, float], low: float, high: float, unit: str = ""
+) -> tuple[float, float]:
+    """``v`` as [lo, hi] with low <= lo <= hi <= high, else ValueError saying so."""
+    if not low <= v[0] <= v[1] <= high:
+        raise ValueError(
+            f"must be [lo, hi]{unit} with {low:g} <= lo <= hi <= {high:g}, got {list(v)}"
+        )
+    return v
+
+
 class Randomization(BaseModel):
     """Ranges of the per-group environment options (see the module docstring); SI units
     unless the name says otherwise."""
@@ -77,23 +88,17 @@ class Randomization(BaseModel):
     @field_validator("turbulence_intensity")
     @classmethod
     def _turbulence(cls, v: tuple[float, float]) -> tuple[float, float]:
-        if not 0.0 <= v[0] <= v[1] <= 0.3:
-            raise ValueError(f"must be [lo, hi] with 0 <= lo <= hi <= 0.3, got {list(v)}")
-        return v
+        return _ordered_within(v, 0.0, 0.3)
 
     @field_validator("speed_kmh")
     @classmethod
     def _speed(cls, v: tuple[float, float]) -> tuple[float, float]:
-        if not 20.0 <= v[0] <= v[1] <= 250.0:
-            raise ValueError(f"must be [lo, hi] km/h with 20 <= lo <= hi <= 250, got {list(v)}")
-        return v
+        return _ordered_within(v, 20.0, 250.0, " km/h")
 
     @field_validator("event_scale")
     @classmethod
     def _event(cls, v: tuple[float, float]) -> tuple[float, float]:
-        if not 0.0 <= v[0] <= v[1] <= 2.0:
-            raise ValueError(f"must be [lo, hi] with 0 <= lo <= hi <= 2, got {list(v)}")
-        return v
+        return _ordered_within(v, 0.0, 2.0)
 
     @model_validator(mode="after")
     def _enough_groups(self) -> Randomization:
