@@ -15,7 +15,8 @@ A *channel problem* (one measured output of one bundle under one base model) say
 :func:`fit_channel` fits a structure by (generalised) least squares on whitened residuals and
 returns parameters with HAC intervals, widened by the uncertainty of the problem's fixed
 (e.g. static) parameters. :func:`close_loop` runs the loop fit -> diagnose -> try candidates ->
-accept the best by the rule (delta-BIC < -10, interval excluding zero, plausible) -> repeat.
+accept the best by the rule (delta-BIC < -10, interval excluding zero, plausible, and the
+held-out free-run error of :meth:`ChannelProblem.validation_error` not worse) -> repeat.
 """
 
 from __future__ import annotations
@@ -34,6 +35,9 @@ Z95 = float(stats.norm.ppf(0.975))
 ALPHA = 0.01  # level of every residual test (Holm-corrected per channel)
 DBIC_MAX = -10.0  # a candidate must lower the BIC by more than 10
 AMBIGUOUS = 10.0  # accepted rivals within this many BIC units are reported as alternatives
+#: a candidate may not raise the held-out free-run NRMSE by more than this (relative): the
+#: rule is "does not get worse"; the tolerance only absorbs round-off of the simulation
+VALIDATION_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -180,6 +184,13 @@ class ChannelProblem:
         :func:`fit_channel` checks (e.g. confounders the model does not hold): (ok, why not).
         Default: nothing beyond the rank."""
         return True, ""
+
+    def validation_error(self, fit: ChannelFit) -> float | None:
+        """Free-run (simulation) NRMSE of ``fit`` on the held-out validation part of the
+        bundle, which the fit never saw; None where the problem holds nothing out. A
+        candidate whose validation error is higher than the current model's is not accepted
+        (:func:`close_loop`), however much it lowers the BIC on the estimation part."""
+        return None
 
 
 def _split(terms: Sequence[Term]) -> tuple[list[tuple[int, Param]], list[tuple[int, Param]]]:
@@ -447,6 +458,9 @@ class Attempt:
     reason: str
     params: dict[str, float]
     ci95: dict[str, tuple[float, float]]
+    #: held-out free-run NRMSE of the current model and of the candidate (None: no hold-out)
+    validation_before: float | None = None
+    validation_after: float | None = None
 
 
 @dataclass
@@ -460,6 +474,9 @@ class Step:
     ci95: dict[str, tuple[float, float]]
     #: other accepted candidates of the same round within ``AMBIGUOUS`` of the chosen dBIC
     alternatives: list[tuple[str, str, float]] = field(default_factory=list)
+    #: held-out free-run NRMSE before and after the step (None: the problem holds nothing out)
+    validation_before: float | None = None
+    validation_after: float | None = None
 
 
 @dataclass
@@ -568,7 +585,8 @@ def close_loop(
     base_diag = dict(diags)
     steps: list[Step] = []
     attempts: list[Attempt] = []
-    cache: dict[str, tuple[ChannelFit, float, int, dict, dict] | None] = {}
+    cache: dict[str, tuple | None] = {}
+    val_cur: dict[str, float | None] = {}  # held-out error of the current model per channel
     accepted_round: dict[str, list[tuple[Term, float]]] = {}
     rnd = 0
     while len(steps) < max_steps:
@@ -592,15 +610,27 @@ def close_loop(
                     continue
                 ti = len(terms) - 1
                 ok, dbic, why = judge_candidate(p, cur, cf, ti, dbic_max)
+                v_before = v_after = None
+                if ok:
+                    if ch not in val_cur:
+                        val_cur[ch] = p.validation_error(cur)
+                    v_before = val_cur[ch]
+                    v_after = p.validation_error(cf) if v_before is not None else None
+                    if v_after is not None and not v_after <= v_before * (1 + VALIDATION_TOL):
+                        ok = False
+                        why = (
+                            f"held-out free-run NRMSE worse: {v_before:.4g} -> {v_after:.4g} "
+                            f"(dBIC {dbic:.1f} on the estimation part)"
+                        )
                 vals = cf.term_values(ti)
                 cis = {n: cf.ci95(ti, n) for n in vals}
-                attempts.append(Attempt(rnd, term, cf, dbic, ok, why, vals, cis))
+                attempts.append(Attempt(rnd, term, cf, dbic, ok, why, vals, cis, v_before, v_after))
                 if log:
                     log(f"  round {rnd} {term.label}: dBIC {dbic:.1f} -> {why}")
                 if ok:
                     accepted_round[ch].append((term, dbic))
                 if ok and (best is None or dbic < best[1]):
-                    best = (cf, dbic, ti, vals, cis)
+                    best = (cf, dbic, ti, vals, cis, v_before, v_after)
             cache[ch] = best
         choice = None
         for ch, b in cache.items():
@@ -608,17 +638,20 @@ def close_loop(
                 choice = (ch, b)
         if choice is None:
             break
-        ch, (cf, dbic, ti, vals, cis) = choice
+        ch, (cf, dbic, ti, vals, cis, v_before, v_after) = choice
         p = by_ch[ch]
         alts = [
             (t.effect, t.target, d)
             for t, d in accepted_round.get(ch, [])
             if t is not cf.terms[ti] and d - dbic < AMBIGUOUS
         ]
-        steps.append(Step(cf.terms[ti], fits[ch], cf, diags[ch], dbic, vals, cis, alts))
+        steps.append(
+            Step(cf.terms[ti], fits[ch], cf, diags[ch], dbic, vals, cis, alts, v_before, v_after)
+        )
         fits[ch] = cf
         diags[ch] = p.diagnose(cf)
         del cache[ch]
+        val_cur.pop(ch, None)
     return LoopResult(base, base_diag, fits, diags, steps, attempts)
 
 

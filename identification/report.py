@@ -218,6 +218,8 @@ def build_json(session: Session, result: LoopResult, data_name: str, model: str)
                 "alternatives": [
                     {"effect": e, "target": t, "delta_bic": d} for e, t, d in s.alternatives
                 ],
+                "validation_nrmse_before": s.validation_before,
+                "validation_nrmse_after": s.validation_after,
             }
         )
     attempts = [
@@ -230,6 +232,8 @@ def build_json(session: Session, result: LoopResult, data_name: str, model: str)
             "accepted": a.accepted,
             "reason": a.reason,
             "parameters": session.report_term(a.fit, len(a.fit.terms) - 1)[0] if a.fit else {},
+            "validation_nrmse_before": a.validation_before,
+            "validation_nrmse_after": a.validation_after,
             "added": outcome(result, a)[0] == "added",
             "outcome": outcome(result, a)[0],
             "outcome_reason": outcome(result, a)[1],
