@@ -255,6 +255,15 @@ def pack_parameters(
 
 
 @numba.njit(cache=True, inline="always")
+def magic_formula(alpha: float, d: float, bb: float, cc: float, ee: float) -> float:
+    """Pacejka's Magic Formula ``d sin(cc atan(B a - ee (B a - atan(B a))))``, B a = ``bb`` x
+    ``alpha``: peak ``d``, shape ``cc``, curvature ``ee``, slope at zero slip ``bb cc d``.
+    The one formula of the plant's tyres and the single track (``single_track.py``)."""
+    ba = bb * alpha
+    return d * np.sin(cc * np.arctan(ba - ee * (ba - np.arctan(ba))))
+
+
+@numba.njit(cache=True, inline="always")
 def _tyre_force(
     alpha: float, fz: float, c_nom: float, fz_nom: float, p: np.ndarray, kx: float
 ) -> float:
@@ -269,8 +278,7 @@ def _tyre_force(
     d = p[P_MU] * fz
     cc = p[P_MFC]
     bb = c_alpha / (cc * d)
-    ba = bb * alpha
-    return d * np.sin(cc * np.arctan(ba - p[P_MFE] * (ba - np.arctan(ba))))
+    return magic_formula(alpha, d, bb, cc, p[P_MFE])
 
 
 @numba.njit(cache=True, inline="always")
