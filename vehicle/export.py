@@ -172,7 +172,9 @@ def vehicle_yaml(
                 if not q.get("estimate"):
                     q.pop("estimate", None)
     validate_mapping(doc, VehicleParams, f"exported vehicle {name!r}")
-    body = yaml.safe_dump(doc, sort_keys=False, width=1000, allow_unicode=False)
+    body = yaml.safe_dump(
+        doc, sort_keys=False, width=1000, allow_unicode=True, default_flow_style=None
+    )
     return "\n".join(header) + "\n" + body
 
 
