@@ -345,3 +345,82 @@ def test_shared_comma2k19_bundle():
     assert len(r) == 5999 and r.t[-1] == pytest.approx(59.98)
     assert 7.0 < r.signals["v"].mean() < 21.0
     assert b.vehicle["wheelbase_m"] == 2.65
+
+
+# ------------------------------------------------------------------ vehicle-test signals (#13)
+
+
+def vehicle_bundle(tmp_path: Path, extra: dict, units: dict | None = None, vehicle=None) -> Path:
+    n, fs = 300, 50.0
+    t = np.arange(n) / fs
+    sig = {
+        "delta_sw": 0.3 * np.sin(t),
+        "v": np.full(n, 20.0),
+        "r": 0.05 * np.sin(t),
+        "ay": np.sin(t),
+        **extra,
+    }
+    meta = {k: {"unit": u} for k, u in (units or {}).items()}
+    for k in sig:
+        meta.setdefault(k, {"unit": {"delta_sw": "rad", "v": "m/s", "r": "rad/s",
+                                     "ay": "m/s^2"}.get(k, "1")})  # fmt: skip
+    return write_bundle(tmp_path / "veh.csv", "vehicle_test", fs, sig, meta,
+                        vehicle=vehicle or {"wheelbase_m": 2.7})  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "name, unit, scale, bound",
+    [
+        ("p", "deg/s", np.pi / 180, 10.0),
+        ("q", "deg/s", np.pi / 180, 10.0),
+        ("beta", "deg", np.pi / 180, 1.6),
+        ("delta", "deg", np.pi / 180, 1.0),
+    ],
+)
+def test_new_vehicle_signals_load_convert_and_are_range_checked(tmp_path, name, unit, scale, bound):
+    x = 2.0 * np.sin(np.arange(300) / 7.0)  # in the declared unit
+    path = vehicle_bundle(tmp_path, {name: x}, {name: unit})
+    b = load_bundle(path)
+    assert b.signals[name]["unit"] in ("rad", "rad/s")
+    assert b.signals[name]["declared_unit"] == unit
+    assert np.allclose(b.runs["0"].signals[name], x * scale, rtol=1e-9)
+    conv = [c for c in b.conversions if c["declared_unit"] == unit]
+    assert len(conv) == 1 and name in conv[0]["field"] and conv[0]["scale"] == pytest.approx(scale)
+    # SI in the contract unit: no conversion
+    si = "rad/s" if name in ("p", "q") else "rad"
+    path = vehicle_bundle(tmp_path, {name: x * scale}, {name: si})
+    b = load_bundle(path)
+    assert np.allclose(b.runs["0"].signals[name], x * scale, rtol=1e-9) and not b.conversions
+    # beyond the bound (a deg column declared rad): refused naming the column and the bound
+    big = np.full(300, 1.2 * bound)
+    path = vehicle_bundle(tmp_path, {name: big}, {name: si})
+    with pytest.raises(BundleError, match=rf"'{name}'.*{bound:g}"):
+        load_bundle(path)
+    # another dimension: refused with the allowed units
+    path = vehicle_bundle(tmp_path, {name: x}, {name: "m"})
+    with pytest.raises(BundleError, match="allowed"):
+        load_bundle(path)
+
+
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("mass_kg", -5.0, "vehicle.mass_kg' must be a number > 0 and <= 1e5 .kg.; got -5.0"),
+        ("mass_kg", "1400", "vehicle.mass_kg' must be a number > 0"),
+        ("mass_kg", True, "vehicle.mass_kg"),
+        ("yaw_inertia_kgm2", 5e8, "vehicle.yaw_inertia_kgm2' must be a number > 0 and <= 1e7"),
+        ("steering_ratio", 0.5, "vehicle.steering_ratio' must be a number > 1 and <= 40"),
+        ("wheelbase_m", 0.0, "vehicle.wheelbase_m"),
+    ],
+)
+def test_bad_vehicle_sidecar_field_is_refused_naming_it(tmp_path, field, value, match):
+    path = vehicle_bundle(tmp_path, {}, vehicle={"wheelbase_m": 2.7, field: value})
+    with pytest.raises(BundleError, match=match):
+        load_bundle(path)
+
+
+def test_vehicle_sidecar_mass_and_inertia_are_kept(tmp_path):
+    veh = {"wheelbase_m": 2.7, "a_m": 1.2, "mass_kg": 1650.0, "yaw_inertia_kgm2": 2700.0,
+           "steering_ratio": 14.0, "yaw_radius_of_gyration_m": 1.28}  # fmt: skip
+    b = load_bundle(vehicle_bundle(tmp_path, {}, vehicle=veh))
+    assert b.vehicle == veh

@@ -55,6 +55,13 @@ CONTRACT: dict[str, dict[str, str]] = {
         "phi": "rad",
         "T_sw": "N m",
         "y": "m",
+        # optional (issue #13): ISO 8855 roll rate p (about x, right side down +), pitch rate
+        # q (about y, nose down +), sideslip at the CG beta = atan(vy / vx) (left +) and the
+        # road-wheel angle delta (left +)
+        "p": "rad/s",
+        "q": "rad/s",
+        "beta": "rad",
+        "delta": "rad",
     },
     "load_time_series": {"CY": "1", "CMZ": "1", "CMX": "1"},
 }
@@ -70,6 +77,10 @@ BOUNDS: dict[str, float] = {
     "ax": 200.0,  # m/s^2
     "phi": 1.5,  # rad: roll
     "T_sw": 200.0,  # N m: steering torque
+    "p": 10.0,  # rad/s: roll rate (as r)
+    "q": 10.0,  # rad/s: pitch rate
+    "beta": 1.6,  # rad: sideslip, |atan(vy / vx)| <= pi / 2
+    "delta": 1.0,  # rad: road-wheel angle (57 deg; lock is ~0.7 rad)
 }
 COEFFICIENT_BOUND = 100.0  # |C| of any dimensionless signal (force/moment/pressure coefficient)
 MAX_ABS = 1e6  # |x| in SI of any other signal, t included
