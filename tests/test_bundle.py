@@ -424,3 +424,32 @@ def test_vehicle_sidecar_mass_and_inertia_are_kept(tmp_path):
            "steering_ratio": 14.0, "yaw_radius_of_gyration_m": 1.28}  # fmt: skip
     b = load_bundle(vehicle_bundle(tmp_path, {}, vehicle=veh))
     assert b.vehicle == veh
+
+
+def test_comma2k19_bundle_rebuilds_from_the_raw_streams_with_p_and_q():
+    """data/real/make_comma2k19.py reproduces the shipped columns as written (6 decimals) and
+    adds p, q with the ISO signs: a roll rate right side down + rises as a_y builds up (the
+    body leans out of a left turn), a pitch rate nose down + as a_x falls (braking)."""
+    import importlib.util
+
+    from scipy import signal
+
+    script = ROOT / "data" / "real" / "make_comma2k19.py"
+    spec = importlib.util.spec_from_file_location("make_comma2k19", script)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    shipped = ROOT / "data" / "real" / "comma2k19_rav4_segment.csv"
+    cols = mod.build()
+    assert mod.csv_text(cols).splitlines() == shipped.read_text().splitlines()
+    b = load_bundle(shipped)
+    r = b.runs["0"].signals
+    assert b.signals["p"]["unit"] == "rad/s" and b.signals["q"]["unit"] == "rad/s"
+    assert np.max(np.abs(r["p"] - cols["p"])) <= 5e-7
+    bb, aa = signal.butter(2, 2 / 50)  # 2 Hz at 100 Hz
+
+    def smooth(x):
+        return signal.filtfilt(bb, aa, x - x.mean())
+
+    c_roll = np.corrcoef(smooth(r["p"]), np.gradient(smooth(r["ay"])))[0, 1]
+    c_pitch = np.corrcoef(smooth(r["q"]), np.gradient(smooth(r["ax"])))[0, 1]
+    assert c_roll > 0.6 and c_pitch < -0.6  # measured 0.78, -0.75
