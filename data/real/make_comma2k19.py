@@ -8,7 +8,7 @@ highway. The raw streams are in ``comma2k19_raw/`` (numpy arrays; times in s, a 
 - ``CAN_steering_angle``: steering-wheel angle, deg, left + (~83 Hz);
 - ``IMU_gyro``, ``IMU_accelerometer``: the phone's IMU, ~104 Hz, in the phone frame
   (x forward, y right, z down), raw: no bias removed (``IMU_gyro_bias`` is the phone's own
-  running estimate, not applied), no mounting calibration.
+  running estimate, shipped for comparison, not applied), no mounting calibration.
 
 How the bundle is made (the recipe the shipped csv was made with; ``--check`` verifies it
 reproduces the shipped columns t, v, delta_sw, r, ay, ax exactly as written, i.e. to the
