@@ -66,7 +66,8 @@ from .plant import magic_formula
 SPEED_REF = 20.0  # m/s, reference speed of the speed-dependent cornering stiffness
 V_MIN = 1.0  # m/s, speed floor of the slip-angle kinematics (as the former identification model)
 C_FLOOR = 0.05  # c(v) >= C_FLOOR c: a steep speed slope cannot make an axle stiffness negative
-STEP_RATE = 0.5  # h x fastest rate per RK4 sub-step (stable to 2.78; 0.5 for ~1e-6 accuracy)
+STEP_RATE = 0.5  # h x fastest rate per RK4 sub-step (RK4 is stable to 2.78; at 1 the error
+#   reaches ~2e-3 of the ay rms for a rough input at 10 m/s, 20 Hz; at 0.5 it stays <= ~1e-4)
 NEWTON_ITER = 40  # steady-state solver iterations (linear: exact after the first)
 _INF = math.inf
 
