@@ -321,3 +321,37 @@ def test_env_plant_yaw_gain_matches_the_single_track(vp, lin):
     shortfall = 1 - r_plant / st.r[-1]
     assert shortfall == pytest.approx(twist / dsw, rel=5e-3)
     assert shortfall == pytest.approx(0.0746, abs=1e-3)
+
+
+def test_a_first_sample_beyond_the_friction_limit_starts_unsteady_and_says_so(lin):
+    # rear-limited car (mu_r 0.3, mu_f 1): a 1 rad wheel angle at 30 m/s asks the rear for
+    # more than it has: no steady state on the branch from straight ahead (it spins)
+    p = replace(lin, mu_f=1.0, mu_r=0.3)
+    res = simulate(p, np.full(200, 1.0), 30.0, 50.0)
+    assert not res.steady_start
+    cap = G * (1.0 * 1.57 + 0.3 * 1.05) / 2.62
+    assert np.all(np.isfinite(res.r)) and np.all(np.abs(res.ay) <= cap * (1 + 1e-9))
+    assert res.r[-1] > 10 * res.r[0] > 0  # the start was the last steady state reached
+    b, r, ok = steady_state(p, 1.0, 30.0)
+    assert not ok and r == pytest.approx(res.r[0])
+    # the same car at a small angle: steady
+    assert simulate(p, np.full(20, 0.2), 30.0, 50.0).steady_start
+    # front-limited (both 0.3): past the front peak a steady plough state exists
+    both = replace(lin, mu_f=0.3, mu_r=0.3)
+    res = simulate(both, np.full(50, 3.0), 30.0, 50.0)
+    assert res.steady_start and np.ptp(res.r) < 1e-12
+    assert res.alpha_f[0] > 0.15  # front far beyond its peak slip
+
+
+def test_linear_hold_with_play_bank_and_varying_speed_runs_and_differs_from_zoh(lin):
+    p = replace(lin, steering_play=0.02, mu_f=1.0, mu_r=1.0, relaxation_length=0.3)
+    n = 500
+    t = np.arange(n) / 50.0
+    dsw = 0.3 * np.sin(2 * np.pi * 0.4 * t)
+    v = 15 + 5 * t / t[-1]
+    bank = 0.03 * np.sin(2 * np.pi * 0.1 * t)
+    a = simulate(p, dsw, v, 50.0, bank=bank, hold="linear")
+    b = simulate(p, dsw, v, 50.0, bank=bank)
+    assert np.all(np.isfinite(a.r)) and a.steady_start
+    rel = rms(a.r - b.r) / rms(b.r)
+    assert 1e-3 < rel < 0.1  # the linear hold leads the held input by about half a sample

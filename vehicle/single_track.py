@@ -69,6 +69,7 @@ C_FLOOR = 0.05  # c(v) >= C_FLOOR c: a steep speed slope cannot make an axle sti
 STEP_RATE = 0.5  # h x fastest rate per RK4 sub-step (RK4 is stable to 2.78; at 1 the error
 #   reaches ~2e-3 of the ay rms for a rough input at 10 m/s, 20 Hz; at 0.5 it stays <= ~1e-4)
 NEWTON_ITER = 40  # steady-state solver iterations (linear: exact after the first)
+STEADY_STEPS = 16  # continuation steps of the saturating steady state
 _INF = math.inf
 
 
@@ -237,23 +238,17 @@ def _stiff(c, s, v, vref):  # pragma: no cover
 
 
 @numba.njit(cache=True)
-def _steady(p, de, v, sb, cb):  # pragma: no cover
-    """Steady (v_y, r) at road-wheel angle de, speed v, bank sin/cos; Newton from zero
-    (exact in one step for linear tyres). Returns (vy, r, converged)."""
+def _newton(p, de, v, gsb, fzf, fzr, cf, cr, vy, r):  # pragma: no cover
+    """Newton on the steady-state equations from (vy, r): (vy, r, converged, det of the
+    Jacobian at the solution)."""
     a, b = p[_A], p[_B]
-    L = a + b
-    g = p[_G]
-    cf = _stiff(p[_CF], p[_SF], v, p[_VREF])
-    cr = _stiff(p[_CR], p[_SR], v, p[_VREF])
-    fzf, fzr = g * cb * b / L, g * cb * a / L
-    vy, r = 0.0, 0.0
-    ok = False
+    det = 0.0
     for _ in range(NEWTON_ITER):
         af = de - (vy + a * r) / v
         ar = -(vy - b * r) / v
         ff, df = _axle(af, cf, p[_MUF], fzf, p[_MFC], p[_MFE])
         fr, dr = _axle(ar, cr, p[_MUR], fzr, p[_MFC], p[_MFE])
-        e1 = ff + fr - g * sb - v * r
+        e1 = ff + fr - gsb - v * r
         e2 = a * ff - b * fr
         # d/d(vy, r) of (e1, e2)
         j11 = -(df + dr) / v
@@ -262,17 +257,49 @@ def _steady(p, de, v, sb, cb):  # pragma: no cover
         j22 = (-a * a * df - b * b * dr) / v
         det = j11 * j22 - j12 * j21
         if det == 0.0 or not np.isfinite(det):
-            break
+            return vy, r, False, det
         dvy = (e1 * j22 - j12 * e2) / det
         drr = (j11 * e2 - j21 * e1) / det
         vy -= dvy
         r -= drr
+        if not (np.isfinite(vy) and np.isfinite(r)):
+            return vy, r, False, det
         if abs(dvy) <= 1e-13 * (1.0 + abs(vy)) and abs(drr) <= 1e-13 * (1.0 + abs(r)):
-            ok = True
-            break
-    if not (np.isfinite(vy) and np.isfinite(r)):
-        return 0.0, 0.0, False
-    return vy, r, ok
+            return vy, r, True, det
+    return vy, r, False, det
+
+
+@numba.njit(cache=True)
+def _steady(p, de, v, sb, cb):  # pragma: no cover
+    """Steady (v_y, r) at road-wheel angle de, speed v, bank sin/cos: (vy, r, converged).
+
+    Linear tyres: one Newton step from rest (exact). Saturating tyres: continuation from the
+    straight-ahead state in STEADY_STEPS steps of steer and bank, Newton at each from the last,
+    so the solution stays on the branch that grows from the linear one; past its fold (the
+    steady demand beyond what the axles give: the Jacobian's determinant changes sign) or
+    where Newton fails, the last steady state reached is returned, with converged False."""
+    a, b = p[_A], p[_B]
+    L = a + b
+    g = p[_G]
+    cf = _stiff(p[_CF], p[_SF], v, p[_VREF])
+    cr = _stiff(p[_CR], p[_SR], v, p[_VREF])
+    fzf, fzr = g * cb * b / L, g * cb * a / L
+    if not (p[_MUF] < np.inf or p[_MUR] < np.inf):
+        vy, r, ok, _ = _newton(p, de, v, g * sb, fzf, fzr, cf, cr, 0.0, 0.0)
+        if not ok:
+            return 0.0, 0.0, False
+        return vy, r, True
+    vy, r = 0.0, 0.0
+    s0 = 0.0
+    for k in range(1, STEADY_STEPS + 1):
+        lam = k / STEADY_STEPS
+        vy1, r1, ok, det = _newton(p, lam * de, v, lam * g * sb, fzf, fzr, cf, cr, vy, r)
+        if k == 1:
+            s0 = det
+        if not ok or det * s0 <= 0.0:
+            return vy, r, False
+        vy, r = vy1, r1
+    return vy, r, True
 
 
 @numba.njit(cache=True, inline="always")
@@ -323,7 +350,7 @@ def _substeps(p, v, dt):  # pragma: no cover
     else:
         rate = np.sqrt(det)  # |lambda| of the complex pair
     if p[_SIG] > 0.0:
-        rate += vmax / p[_SIG]
+        rate += vmax / p[_SIG]  # the sum: the max misses the 1e-4 bound with relaxation
     return max(1, int(np.ceil(rate * dt / STEP_RATE)))
 
 
@@ -471,8 +498,9 @@ def simulate(
     (beta, r, alpha_f, alpha_r) or (beta, r, alpha_f, alpha_r, theta_e) (theta_e: the rack-side
     steering-wheel angle inside the play band; default delta_sw[0], the band centred; the slip
     angles only matter with relaxation); None: the steady state of the first sample (solved
-    with saturation and bank; where the first sample has none, the linear-tyre Newton start
-    is kept and ``steady_start`` is False). ``hold``: "zoh" (inputs held over each sample
+    with saturation and bank by continuation from straight ahead; where the first sample has
+    none, e.g. a steady demand beyond the tyres' peak, the last steady state on the way is
+    kept and ``steady_start`` is False). ``hold``: "zoh" (inputs held over each sample
     interval) or "linear". ``substeps``: RK4 sub-steps per sample (None: h x fastest rate <=
     STEP_RATE).
     """
