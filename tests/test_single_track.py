@@ -108,7 +108,7 @@ def test_zoh_hold_equals_the_exact_matrix_exponential(vp, relax):
             np.max(np.abs(res.ay - ref[:, 1])) / rms(ref[:, 1]),
             np.max(np.abs(res.beta - ref[:, 2])) / rms(ref[:, 2]),
         )
-        # default sub-steps (h x fastest rate <= 0.5): max error ~2e-5 of the rms
+        # default sub-steps (h x fastest rate <= 0.5): max error <= 5.4e-5 of the rms (beta)
         assert err < tol, (err, res.n_sub)
     # a rough input (random walk, every sample a step): default < 1e-4, 8 sub-steps < 1e-6
     walk = np.cumsum(rng.normal(0, 0.02, n))

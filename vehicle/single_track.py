@@ -86,8 +86,8 @@ class SingleTrackParams:
     relaxation_length: float = 0.0  # sigma, m; 0 = no slip-angle lag
     mu_f: float = math.inf  # peak friction of the front axle (saturation off when inf)
     mu_r: float = math.inf
-    mf_c: float = 1.3  # Magic Formula shape C (same meaning as Tyres.shape_factor)
-    mf_e: float = -0.5  # curvature E (Tyres.curvature_factor)
+    mf_c: float = 1.3  # Magic Formula shape C (Tyres.shape_factor) [est]: typical lateral
+    mf_e: float = -0.5  # curvature E (Tyres.curvature_factor) [est]: gentle peak (hatchback)
     gravity: float = 9.80665
     cf_speed_slope: float = 0.0  # c_f(v) = c_f (1 + s (v - SPEED_REF)), 1/(m/s)
     cr_speed_slope: float = 0.0
