@@ -191,7 +191,8 @@ class SingleTrackResponse:
 
     r: np.ndarray  # yaw rate, rad/s
     ay: np.ndarray  # specific force per unit mass = tyre forces / m (accelerometer), m/s^2
-    beta: np.ndarray  # sideslip v_y / v at the CG, rad
+    beta: np.ndarray  # sideslip v_y / v at the CG, rad (small angle; a logged atan(vy/vx)
+    #   is tan^-1 of it: 0.3 % apart at 0.1 rad)
     delta: np.ndarray  # road-wheel angle (after the play), rad
     alpha_f: np.ndarray  # front slip angle generating the force (relaxed when sigma > 0), rad
     alpha_r: np.ndarray  # rear, rad
@@ -234,7 +235,7 @@ def _force(alpha, c, mu, fz, mfc, mfe):  # pragma: no cover
 @numba.njit(cache=True, inline="always")
 def _stiff(c, s, v, vref):  # pragma: no cover
     k = 1.0 + s * (v - vref)
-    return c * (k if k > 0.05 else 0.05)
+    return c * (k if k > C_FLOOR else C_FLOOR)
 
 
 @numba.njit(cache=True)
