@@ -287,6 +287,8 @@ def test_bad_parameters_and_inputs_are_refused_naming_them(lin):
         simulate(lin, np.zeros(5), 20.0, 50.0, hold="cubic")
     with pytest.raises(ValueError, match="v must be a scalar or have the shape"):
         simulate(lin, np.zeros(5), np.zeros(4), 50.0)
+    with pytest.raises(ValueError, match="v must be finite: sample 2 is nan"):
+        simulate(lin, np.zeros(5), np.array([20, 20, np.nan, 20, 20.0]), 50.0)
     with pytest.raises(ValueError, match="x0 must be"):
         simulate(lin, np.zeros(5), 20.0, 50.0, x0=(0.0, 0.0, 0.0))
 

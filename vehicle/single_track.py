@@ -511,6 +511,10 @@ def simulate(
     n = dsw.size
     vv = _samples(v, n, "v")
     bk = _samples(bank, n, "bank")
+    for name, arr in (("delta_sw", dsw), ("v", vv), ("bank", bk)):
+        if not np.isfinite(arr).all():
+            i = int(np.flatnonzero(~np.isfinite(arr))[0])
+            raise ValueError(f"{name} must be finite: sample {i} is {float(arr[i])}")
     if not (np.isfinite(fs) and fs > 0):
         raise ValueError(f"fs must be a positive sample rate in Hz, got {fs!r}")
     if hold not in ("zoh", "linear"):
