@@ -357,3 +357,26 @@ def test_linear_hold_with_play_bank_and_varying_speed_runs_and_differs_from_zoh(
     assert np.all(np.isfinite(a.r)) and a.steady_start
     rel = rms(a.r - b.r) / rms(b.r)
     assert 1e-3 < rel < 0.1  # the linear hold leads the held input by about half a sample
+
+
+@pytest.mark.parametrize("sigma", [0.0, 0.45])
+def test_linear_hold_reproduces_the_former_identification_model(lin, sigma):
+    """hold="linear" is the former identification model (identification.vehicle.simulate,
+    inputs linear between samples) at constant speed, to RK4 accuracy; with a varying speed
+    they differ by the -beta v'/v term that model drops (v_y is the state here)."""
+    from aerohandling.identification import vehicle as old
+
+    p = replace(lin, relaxation_length=sigma)
+    rng = np.random.default_rng(5)
+    fs, n = 20.0, 1200
+    dsw = np.cumsum(rng.normal(0, 0.03, n))
+    v = np.full(n, 18.0)
+    r_old, ay_old = old.simulate(dsw / 15.0, v, fs, p.cf, p.cr, p.a, p.b, p.k2, sigma, n_sub=16)
+    new = simulate(p, dsw, v, fs, hold="linear", substeps=16)
+    assert np.max(np.abs(new.r - r_old)) / rms(r_old) < 1e-9
+    assert np.max(np.abs(new.ay - ay_old)) / rms(ay_old) < 1e-9
+    vv = 18.0 + 6.0 * np.sin(np.arange(n) / 60.0)
+    r_old, _ = old.simulate(dsw / 15.0, vv, fs, p.cf, p.cr, p.a, p.b, p.k2, sigma, n_sub=16)
+    new = simulate(p, dsw, vv, fs, hold="linear", substeps=16)
+    gap = rms(new.r - r_old) / rms(r_old)
+    assert 1e-6 < gap < 1e-2, gap
