@@ -181,9 +181,10 @@ def drift_term(channel: str) -> Term:
     return Term("drift", channel, "", (Param("rate_per_s", 0.0),), primary="rate_per_s")
 
 
-def drift_column(t: np.ndarray) -> np.ndarray:
-    """Design column of ``drift`` in one run: time about the run's mean time (s)."""
-    return t - t.mean()
+def drift_column(t: np.ndarray, t_ref: float | None = None) -> np.ndarray:
+    """Design column of ``drift`` in one run: time about the run's mean time (s), or about
+    ``t_ref`` (the estimation part's mean time, so a held-out block continues the line)."""
+    return t - (t.mean() if t_ref is None else t_ref)
 
 
 def coupling_term(channel: str, source: str) -> Term:

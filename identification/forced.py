@@ -19,6 +19,7 @@ effect adds a delay, lag or resonance). Static runs use the measured inputs.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -58,6 +59,7 @@ from .effects import (
     resonance_term,
     resonant,
 )
+from . import priors
 from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
@@ -74,6 +76,13 @@ from .stats import (
     wald_p,
 )
 
+#: fraction of every dynamic run held out at its end for the free-run validation [est]: the
+#: last block of each run (not whole runs), so every motion and every frequency keeps
+#: estimation data (every dynamic run is at a different frequency); static runs are not
+#: held out (they are the fixed static derivatives every model is built on). 20 % of a run
+#: of >= 4 cycles is >= 0.8 cycle: enough to see a phase or gain error, a drift's line
+#: continued, a line's phase carried on.
+HOLDOUT = 0.2
 K_IN = 3  # harmonics kept in the input representation and tested in the residual
 K_PURE = 6  # harmonics removed per run for the model-free noise estimate
 CHANNELS = ("CZ", "CMY")
@@ -92,6 +101,8 @@ class FORun:
     q: dict[str, np.ndarray]  # measured z/L and theta
     X: dict[str, np.ndarray] = field(default_factory=dict)  # input harmonics k=0..K_IN (complex)
     Y: dict[str, np.ndarray] = field(default_factory=dict)  # output harmonics k=1..K_IN
+    #: reference time of the drift column: the mean time of the estimation part (s)
+    t_ref: float | None = None
 
     @property
     def static(self) -> bool:
@@ -122,7 +133,7 @@ class FORun:
     def basis(self, K: int, trend: bool = True) -> np.ndarray:
         cols = [np.ones(self.n)]
         if trend:
-            cols.append(self.t - self.t.mean())
+            cols.append(self.t - (self.t.mean() if self.t_ref is None else self.t_ref))
         w = 2 * np.pi * self.f_hz
         if not self.static:
             for k in range(1, K + 1):
@@ -161,8 +172,11 @@ def harmonic_fit(run: FORun, x: np.ndarray, K: int) -> tuple[float, np.ndarray]:
 class ForcedOscillationData:
     """A validated forced-oscillation bundle prepared for identification."""
 
-    def __init__(self, bundle: Bundle):
+    def __init__(self, bundle: Bundle, holdout: float = HOLDOUT):
         self.bundle = bundle
+        self.holdout = holdout
+        #: the held-out end blocks of the dynamic runs, by index in ``runs`` (validation)
+        self.val_runs: dict[int, FORun] = {}
         body = bundle.body
         side = bundle.sidecar_path.name
         for key in ("L_m", "A_m2"):
@@ -194,10 +208,38 @@ class ForcedOscillationData:
                         f"{bundle.sidecar_path.name}: runs.{rid}.f_hz = {run.f_hz:g} Hz is too "
                         f"close to the Nyquist frequency {self.fs / 2:g} Hz"
                     )
+                # the input harmonics from the whole run (the inputs of the held-out block
+                # are measured: the model predicts the output from them)
                 for inp in INPUTS:
                     c0, Xk = harmonic_fit(run, q[inp], K_IN)
                     run.X[inp] = np.r_[c0, Xk]
-                for c, v in y.items():
+                full_Y = {c: harmonic_fit(run, v, K_IN)[1] for c, v in y.items()}
+                m_est = run.n - int(round(holdout * run.n))
+                if holdout > 0 and m_est * run.f_hz / self.fs >= 1.5 and m_est < run.n:
+                    val = FORun(
+                        rid,
+                        run.motion,
+                        run.f_hz,
+                        U,
+                        r.t[m_est:],
+                        {c: v[m_est:] for c, v in y.items()},
+                        {k: v[m_est:] for k, v in q.items()},
+                        dict(run.X),
+                        full_Y,
+                    )
+                    run = FORun(
+                        rid,
+                        run.motion,
+                        run.f_hz,
+                        U,
+                        r.t[:m_est],
+                        {c: v[:m_est] for c, v in y.items()},
+                        {k: v[:m_est] for k, v in q.items()},
+                        dict(run.X),
+                    )
+                    run.t_ref = val.t_ref = float(run.t.mean())
+                    self.val_runs[len(self.runs)] = val
+                for c, v in run.y.items():
                     run.Y[c] = harmonic_fit(run, v, K_IN)[1]
             self.runs.append(run)
         self.static_runs = [r for r in self.runs if r.static]
@@ -282,6 +324,19 @@ class ForcedOscillationData:
             c_j=c_j,
         )
 
+    def validation_data(self) -> ForcedOscillationData | None:
+        """A view of this data with every dynamic run replaced by its held-out block (the
+        static runs and static fits are the same objects): the model's design on it is the
+        free-run prediction of the held-out blocks. None if nothing is held out."""
+        if not self.val_runs:
+            return None
+        v = copy.copy(self)
+        v.runs = [self.val_runs.get(i, r) for i, r in enumerate(self.runs)]
+        v.dynamic_runs = [r for r in v.runs if not r.static]
+        v.val_runs = {}
+        v.val_runs_index = tuple(sorted(self.val_runs))
+        return v
+
     @cached_property
     def f_max(self) -> float:
         return max(r.f_hz for r in self.dynamic_runs)
@@ -319,7 +374,13 @@ COL = {"z": 0, "theta": 1}
 class ForcedChannel(ChannelProblem):
     """One output (CZ or CMY) of a forced-oscillation bundle under the QUM or the FUM."""
 
-    def __init__(self, data: ForcedOscillationData, channel: str, base: str):
+    def __init__(
+        self,
+        data: ForcedOscillationData,
+        channel: str,
+        base: str,
+        val_data: ForcedOscillationData | None = None,
+    ):
         if base not in ("qum", "fum"):
             raise ValueError(f"forced-oscillation model must be 'qum' or 'fum', got {base!r}")
         self.data = data
@@ -344,10 +405,45 @@ class ForcedChannel(ChannelProblem):
         self._basis_cache: dict = {}
         sd = data.static_design
         self._sd_pinv = projector(sd)
+        self.val_data = val_data
+        self._val: ForcedChannel | None = None
+        self._cur_bic: float | None = None  # BIC of the model the candidates are tried on
+        #: prior checks of the judged candidates, by id of the candidate term
+        self.prior_checks: dict[int, tuple[Term, priors.PriorCheck]] = {}
 
     # -- ChannelProblem -------------------------------------------------------------------
     def observations(self) -> list[np.ndarray]:
         return self._y
+
+    def validation_prediction(self, fit: ChannelFit) -> list[np.ndarray] | None:
+        """Free-run prediction of the held-out blocks (one array per run; the static runs'
+        entries are their fit): the fitted model synthesised from the measured inputs of
+        each held-out block; None if nothing is held out."""
+        if self.val_data is None:
+            return None
+        if self._val is None:
+            self._val = ForcedChannel(self.val_data, self.channel, self.base)
+        nl = {}
+        nlin = 0
+        for j, (i, name) in enumerate(fit.names):
+            prm = next(p for p in fit.terms[i].params if p.name == name)
+            if prm.linear:
+                nlin = j + 1
+            else:
+                nl[(i, name)] = float(fit.theta[j])
+        y0, X = self._val.design(fit.terms, nl, None)
+        beta = fit.theta[:nlin]
+        return [a + (b @ beta if beta.size else 0.0) for a, b in zip(y0, X, strict=True)]
+
+    def validation_error(self, fit: ChannelFit) -> float | None:
+        """NRMSE of the free-run prediction over the held-out blocks of the dynamic runs
+        (:data:`HOLDOUT`, the end of every dynamic run)."""
+        pred = self.validation_prediction(fit)
+        if pred is None:
+            return None
+        idx = list(self.val_data.val_runs_index)
+        yv = self._val.observations()
+        return nrmse([yv[i] for i in idx], [pred[i] for i in idx])
 
     def fixed(self) -> tuple[np.ndarray, np.ndarray]:
         return self._fx, self._fcov
@@ -485,7 +581,7 @@ class ForcedChannel(ChannelProblem):
         """Design column built in the time domain (not passed through the chain)."""
         eff = t.effect
         if eff == "drift":
-            return drift_column(run.t)
+            return drift_column(run.t, run.t_ref)
         if eff == "nonlinear_stiffness":
             q = run.input_series[t.target.split(":")[0]]
             return q**2 if pname == "k2" else q**3
@@ -899,7 +995,8 @@ class ForcedChannel(ChannelProblem):
 
 
 def make_problems(data: ForcedOscillationData, base: str) -> list[ForcedChannel]:
-    return [ForcedChannel(data, c, base) for c in CHANNELS]
+    val = data.validation_data()
+    return [ForcedChannel(data, c, base, val) for c in CHANNELS]
 
 
 # ----------------------------------------------------------------------------- session
