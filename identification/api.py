@@ -10,7 +10,7 @@ import contextlib
 import json
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,6 +19,7 @@ from aerohandling.core.files import OutputDirError, atomic_write_text, check_wri
 from aerohandling.core.progress import progress_bar
 from aerohandling.measurements.bundle import Bundle, BundleError, check_identifiable, load_bundle
 
+from . import priors as _priors
 from ._blas import single_threaded_blas
 from .core import DBIC_MAX, LoopResult
 from .models import MODELS
@@ -59,6 +60,7 @@ def identify(
     max_steps: int = 8,
     verbose: Callable[[str], None] | None = None,
     progress: bool = False,
+    priors: Mapping[str, tuple | None] | None = None,
 ) -> Identification:
     """Fit ``model`` to the bundle ``data`` (a path or a loaded :class:`Bundle`), trace its
     residual to missing effects, return the result (see docs/identification.md).
@@ -70,9 +72,13 @@ def identify(
     needs that is constant over all runs, see
     :func:`~aerohandling.measurements.bundle.check_identifiable`) and ``ValueError`` on an
     unknown model, a negative ``max_steps`` or a model that does not fit the bundle's kind,
-    all before any fit."""
+    all before any fit.
+
+    ``priors``: overrides of the stated size priors, ``{"effect.param": (lo, hi[, scale])}``
+    or ``None`` to drop one (:mod:`.priors` lists the defaults); a bad key or value is a
+    ValueError."""
     with progress_bar(len(STAGES) - 1, "identify", "stage", progress) as bar:
-        return _identify(data, model, max_steps, verbose, bar)
+        return _identify(data, model, max_steps, verbose, bar, priors)
 
 
 def _identify(
@@ -81,8 +87,10 @@ def _identify(
     max_steps: int,
     verbose: Callable[[str], None] | None,
     bar: Any,
+    prior_overrides: Mapping[str, tuple | None] | None = None,
 ) -> Identification:
     _check_max_steps(max_steps)
+    _priors.resolve(prior_overrides)  # a bad prior is refused before anything is read
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}: allowed {', '.join(MODELS)}")
     spec = MODELS[model]
@@ -106,7 +114,7 @@ def _identify(
         if verbose:
             verbose(msg)
 
-    with single_threaded_blas():
+    with single_threaded_blas(), _priors.using(prior_overrides):
         session = spec.build(bundle, model)
         result = session.run_loop(max_steps, _log)
         bar.update()
@@ -171,6 +179,7 @@ def run_identify(
     max_steps: int = 8,
     verbose: Callable[[str], None] | None = None,
     progress: bool = False,
+    priors: Mapping[str, tuple | None] | None = None,
 ) -> Identification:
     """:func:`identify` then :func:`write_outputs`, with one progress bar over all
     :data:`STAGES` (``progress``); a refused input writes nothing (the bundle is validated and
@@ -181,7 +190,7 @@ def run_identify(
     _check_max_steps(max_steps)
     out = check_writable_dir(out_dir, "--out")
     with progress_bar(len(STAGES), "identify", "stage", progress) as bar:
-        ident = _identify(data, model, max_steps, verbose, bar)
+        ident = _identify(data, model, max_steps, verbose, bar, priors)
         _write_outputs(ident, out, bar)
         bar.update()
     return ident

@@ -267,7 +267,65 @@ def periodic_report(fit: ChannelFit, ti: int) -> dict[str, float]:
     vals = fit.term_values(ti)
     a = np.array([vals[k] for k in vals if k.startswith("a_")])
     b = np.array([vals[k] for k in vals if k.startswith("b_")])
-    return {"f_hz": fit.terms[ti].get("f_hz"), "amplitude": float(np.sqrt(np.mean(a**2 + b**2)))}
+    return {"f_hz": fit.terms[ti].get("f_hz"), "amplitude": _line_amplitude(fit, ti, a, b)}
+
+
+def _line_amplitude(fit: ChannelFit, ti: int, a: np.ndarray, b: np.ndarray) -> float:
+    """rms line amplitude with the noise bias removed: E[a^2 + b^2] = A^2 + var a + var b,
+    so A^2 is estimated as mean(a^2 + b^2 - var a - var b) (floored at 0)."""
+    v = [
+        fit.cov[j, j]
+        for j, (i, n) in enumerate(fit.names)
+        if i == ti and (n.startswith("a_") or n.startswith("b_"))
+    ]
+    m2 = float(np.mean(a**2 + b**2)) - 2 * float(np.mean(v)) if v else float(np.mean(a**2 + b**2))
+    return float(np.sqrt(max(m2, 0.0)))
+
+
+def periodic_intervals(
+    fit: ChannelFit, ti: int, times: Sequence[np.ndarray]
+) -> dict[str, list[float]]:
+    """95 % intervals of the reported ``periodic_disturbance`` (:func:`periodic_report`).
+
+    ``amplitude``: delta method from the fit's covariance of the per-run amplitudes.
+    ``f_hz`` (searched, then held): the Gauss-Newton standard error of a frequency shared by
+    the runs, s^2 / sum_i ||(I - P_i) W d/df (a_i cos + b_i sin)||^2 with W the fit's
+    whitening filter and P_i the projection on run i's whitened cosine and sine (the
+    amplitudes are refitted with the frequency), s^2 the whitened residual variance.
+    ``times``: the time (s) of each run, in the fit's run order."""
+    from .core import Z95
+
+    vals = fit.term_values(ti)
+    f0 = float(fit.terms[ti].get("f_hz"))
+    n_runs = len(times)
+    a = np.array([vals.get(f"a_{i}", 0.0) for i in range(n_runs)])
+    b = np.array([vals.get(f"b_{i}", 0.0) for i in range(n_runs)])
+    A = _line_amplitude(fit, ti, a, b)
+    idx = [fit.names.index((ti, f"a_{i}")) for i in range(n_runs)]
+    idx += [fit.names.index((ti, f"b_{i}")) for i in range(n_runs)]
+    g = np.r_[a, b] / max(n_runs * A, 1e-300)
+    sa = float(np.sqrt(max(g @ fit.cov[np.ix_(idx, idx)] @ g, 0.0)))
+    w = 2 * np.pi * f0
+    cols, cs, sn = [], [], []
+    for i, t in enumerate(times):
+        c, s_ = np.cos(w * t), np.sin(w * t)
+        cols.append(2 * np.pi * t * (-a[i] * s_ + b[i] * c))
+        cs.append(c)
+        sn.append(s_)
+    wc = fit.noise.whiten_all(cols)
+    wcs = fit.noise.whiten_all(cs)
+    wsn = fit.noise.whiten_all(sn)
+    info = 0.0
+    for j, cos_w, sin_w in zip(wc, wcs, wsn, strict=True):
+        B = np.column_stack([cos_w, sin_w])
+        r = j - B @ np.linalg.lstsq(B, j, rcond=None)[0]
+        info += float(r @ r)
+    s2 = fit.rss / max(fit.n, 1)
+    sf = float(np.sqrt(s2 / info)) if info > 0 else float("inf")
+    return {
+        "f_hz": [f0 - Z95 * sf, f0 + Z95 * sf],
+        "amplitude": [A - Z95 * sa, A + Z95 * sa],
+    }
 
 
 def joint_wald_p(fit: ChannelFit, ti: int) -> float:

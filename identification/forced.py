@@ -32,6 +32,7 @@ from aerohandling.measurements.bundle import Bundle, BundleError
 
 from .core import (
     ALPHA,
+    DBIC_MAX,
     ChannelFit,
     ChannelProblem,
     Diagnosis,
@@ -54,6 +55,7 @@ from .effects import (
     narrow_line,
     noise_factors,
     periodic_column,
+    periodic_intervals,
     periodic_report,
     periodic_term,
     resonance_term,
@@ -800,6 +802,7 @@ class ForcedChannel(ChannelProblem):
     # -- candidates -----------------------------------------------------------------------
     def candidates(self, fit: ChannelFit, diag: Diagnosis) -> list[Term]:
         """Terms of every registry effect the diagnosis calls for, not yet in the model."""
+        self._cur_bic = fit.bic  # the model the candidates are judged against (priors)
         have = {(t.effect, t.target) for t in fit.terms}
         out: list[Term] = []
         for spec in effects_for("forced_oscillation", diag.families()):
@@ -934,30 +937,41 @@ class ForcedChannel(ChannelProblem):
                 )
         return True, ""
 
-    def plausible(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
+    def prior_values(self, fit: ChannelFit, ti: int) -> dict[str, float]:
+        """The quantities of term ``ti`` that carry a prior (:mod:`.priors`), by key."""
         t = fit.terms[ti]
         v = fit.term_values(ti)
         d = self.data
         g0 = d.static[self.channel][0][1:]
-        if t.effect == "added_mass":
-            val = next(iter(v.values()))
-            if not 0 < val < 10:
-                return False, f"added-mass coefficient {val:.3g} outside (0, 10)"
-        elif t.effect == "aero_stiffness":
-            ref = abs(g0[COL[t.target]])
-            if abs(v["dG0"]) > max(0.5 * ref, 0.05):
-                return (
-                    False,
-                    f"dynamic stiffness change {v['dG0']:.3g} over half the static {ref:.3g}",
-                )
-        elif t.effect == "aero_damping":
-            if abs(v["dG1"]) > 5:
-                return False, f"damping change {v['dG1']:.3g} beyond 5"
-        elif t.effect in ("time_delay", "first_order_lag"):
-            tau = v["tau_s"]
-            if not 0 < tau < 0.05:
-                return False, f"tau {tau:.3g} s outside (0, 50 ms)"
-        elif t.effect == "sensor_resonance":
+        e = t.effect
+        if e == "added_mass":
+            return {f"added_mass.{k}": x for k, x in v.items()}
+        if e == "aero_stiffness":
+            ref = max(abs(g0[COL[t.target]]), 0.1)
+            return {"aero_stiffness.rel_dG0": v["dG0"] / ref}
+        if e == "nonlinear_stiffness":
+            inp = t.target.split(":")[0]
+            qmax = max(float(np.max(np.abs(r.q[inp]))) for r in d.runs)
+            lin = max(abs(g0[COL[inp]]) * qmax, 1e-12)
+            nlv = abs(v.get("k2", 0.0)) * qmax**2 + abs(v.get("k3", 0.0)) * qmax**3
+            return {"nonlinear_stiffness.ratio": nlv / lin}
+        if e in ("aero_damping", "time_delay", "first_order_lag", "coupling", "offset"):
+            return {f"{e}.{k}": x for k, x in v.items()}
+        return {}
+
+    def candidates_prior_check(self, fit: ChannelFit, ti: int) -> priors.PriorCheck:
+        dbic = fit.bic - self._cur_bic if self._cur_bic is not None else -np.inf
+        return priors.check(self.prior_values(fit, ti), dbic, DBIC_MAX)
+
+    def plausible(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
+        """Checks of shape (a resonance bounded below Nyquist and distinctly resonant, a band
+        wider than the records resolve, a line's joint Wald test) and the stated priors on
+        size (:mod:`.priors`; no hard caps): outside its prior a candidate needs the prior's
+        penalty more BIC evidence."""
+        t = fit.terms[ti]
+        v = fit.term_values(ti)
+        d = self.data
+        if t.effect == "sensor_resonance":
             lo, hi = fit.ci95(ti, "fn_hz")
             if not hi < 0.5 * self.fs:
                 return False, "resonance frequency not bounded below Nyquist"
@@ -974,23 +988,14 @@ class ForcedChannel(ChannelProblem):
                     f"band {width:.2g} Hz wide, narrower than the records resolve ({res:.2g} Hz): "
                     "a line (periodic_disturbance), not a band"
                 )
-        elif t.effect == "nonlinear_stiffness":
-            inp = t.target.split(":")[0]
-            qmax = max(float(np.max(np.abs(r.q[inp]))) for r in d.runs)
-            lin = abs(g0[COL[inp]]) * qmax
-            nlv = abs(v.get("k2", 0.0)) * qmax**2 + abs(v.get("k3", 0.0)) * qmax**3
-            if nlv > 0.5 * lin:
-                return False, "nonlinear part over half the linear one at the largest amplitude"
-        elif t.effect == "coupling":
-            if abs(v["kappa"]) > 0.3:
-                return False, f"crosstalk {v['kappa']:.3g} beyond 0.3"
-        elif t.effect == "offset":
-            if abs(v["offset"]) > 0.2:
-                return False, "offset beyond 0.2"
         elif t.effect == "periodic_disturbance":
             p = joint_wald_p(fit, ti)
             if not p < ALPHA:
                 return False, f"joint Wald p = {p:.3g} of the amplitudes"
+        chk = self.candidates_prior_check(fit, ti)
+        self.prior_checks[id(t)] = (t, chk)
+        if not chk.passes:
+            return False, chk.reason()
         return True, ""
 
 
@@ -1045,6 +1050,18 @@ class ForcedSession:
         return close_loop(self.problems, max_steps=max_steps, log=log)
 
     # -- error measures -------------------------------------------------------------------
+    validation_measure = (
+        "NRMSE of the free-run prediction (the model synthesised from the measured inputs) on "
+        "the held-out blocks, which no fit saw"
+    )
+
+    def held_out_text(self) -> str:
+        n = len(self.data.val_runs)
+        return (
+            f"the last {100 * self.data.holdout:g} % of each of {n} dynamic runs (every "
+            "motion and frequency keeps its first part for estimation); static runs not held out"
+        )
+
     def nrmse(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
         """NRMSE per channel over all dynamic runs (the static runs are the static fit)."""
         idx = motion_runs(self.data)
@@ -1090,7 +1107,7 @@ class ForcedSession:
         t = fit.terms[ti]
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
-            return periodic_report(fit, ti), {}
+            return periodic_report(fit, ti), periodic_intervals(fit, ti, [r.t for r in self.data.runs])
         return vals, {n: list(fit.ci95(ti, n)) for n in vals}
 
     # -- evidence -------------------------------------------------------------------------
@@ -1267,8 +1284,56 @@ class ForcedSession:
     def figures(self, result: LoopResult) -> list[Figure]:
         return _fig_forced(self, result)
 
+    def validation_nrmse(self, fits: Mapping[str, ChannelFit]) -> dict[str, float | None]:
+        """Held-out free-run NRMSE per channel (None: nothing held out)."""
+        return {p.channel: p.validation_error(fits[p.channel]) for p in self.problems}
+
     def extra_sections(self, result: LoopResult) -> dict:
-        return {}
+        return {
+            "validation": validation_section(self, result),
+            "priors": prior_section(self.problems, result),
+        }
+
+
+def validation_section(session, result: LoopResult) -> dict:
+    """Estimation and held-out (validation) NRMSE of the baseline, after every step and of
+    the final model, on every channel, and what is held out."""
+    fits = dict(result.base)
+    rows = [{"stage": "baseline", **_nrmse_pair(session, fits)}]
+    for s in result.steps:
+        fits = dict(fits)
+        fits[s.term.channel] = s.fit_after
+        rows.append({"stage": f"+{s.term.label}", **_nrmse_pair(session, fits)})
+    return {
+        "held_out": session.held_out_text(),
+        "measure": session.validation_measure,
+        "stages": rows,
+        "final": _nrmse_pair(session, result.final),
+    }
+
+
+def _nrmse_pair(session, fits) -> dict:
+    return {"estimation": session.nrmse(fits), "validation": session.validation_nrmse(fits)}
+
+
+def prior_section(problems, result: LoopResult) -> list[dict]:
+    """Per judged candidate: its priors, their penalties and whether a prior decided."""
+    out = []
+    for a in result.attempts:
+        for p in problems:
+            hit = getattr(p, "prior_checks", {}).get(id(a.term))
+            if hit is not None and hit[0] is a.term:
+                out.append(
+                    {
+                        "round": a.round,
+                        "effect": a.term.effect,
+                        "channel": a.term.channel,
+                        "target": a.term.target,
+                        "accepted": a.accepted,
+                        **hit[1].as_dict(),
+                    }
+                )
+    return out
 
 
 def _runs_for_figures(data: ForcedOscillationData, motion: str, n: int = 3) -> list[int]:

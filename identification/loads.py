@@ -24,8 +24,10 @@ import numpy as np
 
 from aerohandling.measurements.bundle import Bundle, BundleError
 
+from . import priors
 from .core import (
     ALPHA,
+    DBIC_MAX,
     ChannelFit,
     ChannelProblem,
     Diagnosis,
@@ -48,6 +50,7 @@ from .effects import (
     narrow_line,
     noise_factors,
     periodic_column,
+    periodic_intervals,
     periodic_report,
     periodic_term,
     resonance_term,
@@ -112,12 +115,20 @@ class GroupedNoise:
         return {f"U={U:g}": m.describe() for U, m in self.models.items()}
 
 
+#: fraction of every run held out at its end for validation [est] (at most so much that the
+#: estimation part keeps 512 samples; a run whose held-out block would be under
+#: ``HOLDOUT_MIN`` samples is not held out)
+HOLDOUT = 0.2
+HOLDOUT_MIN = 128
+
+
 @dataclass
 class LRun:
     id: str
     t: np.ndarray
     U: float
     y: dict[str, np.ndarray]
+    t_ref: float | None = None  # drift reference: the estimation part's mean time (s)
 
 
 class LoadData:
@@ -128,6 +139,7 @@ class LoadData:
         self.A = float(body["A_m2"])
         self.fs = bundle.sample_rate_hz
         self.runs = []
+        self.val_runs: dict[int, LRun] = {}  # held-out end blocks by run index
         for rid, r in bundle.runs.items():
             U = float(r.meta.get("U_mps", body.get("U_mps")))
             if r.t.size < 512:
@@ -135,7 +147,17 @@ class LoadData:
                     f"{bundle.path.name}: run '{rid}' has {r.t.size} samples; a spectral model "
                     "needs at least 512"
                 )
-            self.runs.append(LRun(rid, r.t, U, dict(r.signals)))
+            n = r.t.size
+            m = n - min(int(round(HOLDOUT * n)), n - 512)
+            if n - m >= HOLDOUT_MIN:
+                est = LRun(rid, r.t[:m], U, {k: v[:m] for k, v in r.signals.items()})
+                est.t_ref = float(est.t.mean())
+                self.val_runs[len(self.runs)] = LRun(
+                    rid, r.t[m:], U, {k: v[m:] for k, v in r.signals.items()}, est.t_ref
+                )
+                self.runs.append(est)
+            else:
+                self.runs.append(LRun(rid, r.t, U, dict(r.signals)))
         self.speeds = sorted({r.U for r in self.runs})
         self.channels = [c for c in bundle.signal_names if c in LOAD_CHANNELS]
 
@@ -150,18 +172,57 @@ class LoadChannel(ChannelProblem):
         self.fs = data.fs
         self._y = [r.y[channel] for r in data.runs]
         self._cache: dict = {}
+        self._cur_bic: float | None = None
+        self.prior_checks: dict = {}
 
     def observations(self):
         return self._y
 
+    def _mean(self, ri: int, channel: str) -> float:
+        """Mean of ``channel`` in the estimation part of run ``ri`` (a held-out block is
+        demeaned with it, as the model would be used)."""
+        return float(np.mean(self.data.runs[ri].y[channel]))
+
+    def validation_runs(self) -> list:
+        """Runs with their held-out end blocks in place (runs not held out as they are)."""
+        d = self.data
+        return [d.val_runs.get(i, r) for i, r in enumerate(d.runs)]
+
+    def validation_error(self, fit: ChannelFit) -> float | None:
+        """One-step-ahead (innovation) error of the fitted spectral model on the held-out end
+        blocks: the deterministic part (mean, offsets, drift, coupling, line) predicted from
+        the fit, the rest whitened by the fitted noise model (the one-step predictor of a
+        stationary AR process), rms over the held-out signal's standard deviation: the same
+        measure as the estimation NRMSE of :meth:`LoadSession.nrmse`."""
+        d = self.data
+        if not d.val_runs:
+            return None
+        runs = self.validation_runs()
+        nl = {}
+        nlin = 0
+        for j, (i, name) in enumerate(fit.names):
+            prm = next(p for p in fit.terms[i].params if p.name == name)
+            if prm.linear:
+                nlin = j + 1
+            else:
+                nl[(i, name)] = float(fit.theta[j])
+        _, X = self.design(fit.terms, nl, None, runs)
+        beta = fit.theta[:nlin]
+        idx = sorted(d.val_runs)
+        e = [runs[i].y[self.channel] - (X[i] @ beta if beta.size else 0.0) for i in range(len(runs))]
+        w = fit.noise.whiten_all(e)
+        wv = np.concatenate([w[i] for i in idx])
+        yv = np.concatenate([runs[i].y[self.channel] for i in idx])
+        return float(np.sqrt(np.mean(wv**2)) / max(np.std(yv), 1e-300))
+
     def base_terms(self):
         return (Term("base", self.channel, "spectral", (Param("mean", 0.0),)),)
 
-    def design(self, terms, nl, fixed):
+    def design(self, terms, nl, fixed, runs=None):
         d = self.data
         cols = [(i, p.name) for i, t in enumerate(terms) for p in t.params if p.linear]
         y0s, Xs = [], []
-        for ri, run in enumerate(d.runs):
+        for ri, run in enumerate(d.runs if runs is None else runs):
             n = run.t.size
             X = np.zeros((n, len(cols)))
             for j, (i, pname) in enumerate(cols):
@@ -171,9 +232,9 @@ class LoadChannel(ChannelProblem):
                 elif t.effect == "offset":
                     X[:, j] = 1.0 if int(pname.split("_")[1]) == ri else 0.0
                 elif t.effect == "drift":
-                    X[:, j] = drift_column(run.t)
+                    X[:, j] = drift_column(run.t, run.t_ref)
                 elif t.effect == "coupling":
-                    X[:, j] = run.y[t.target] - np.mean(run.y[t.target])
+                    X[:, j] = run.y[t.target] - self._mean(ri, t.target)
                 elif t.effect == "periodic_disturbance":
                     X[:, j] = periodic_column(run.t, t, pname, ri)
             y0s.append(np.zeros(n))
@@ -301,6 +362,7 @@ class LoadChannel(ChannelProblem):
         return Diagnosis(ch, findings, summary, {"psd_f": f_psd, "psd": psd, "raw_peaks": rp})
 
     def candidates(self, fit: ChannelFit, diag: Diagnosis) -> list[Term]:
+        self._cur_bic = fit.bic  # the model the candidates are judged against (priors)
         have = {(t.effect, t.target) for t in fit.terms}
         eff = {t.effect for t in fit.terms}
         d = self.data
@@ -367,8 +429,18 @@ class LoadChannel(ChannelProblem):
             p = joint_wald_p(fit, ti)
             if not p < ALPHA:
                 return False, f"joint Wald p = {p:.3g}"
-        if t.effect == "coupling" and abs(v["kappa"]) > 10:
-            return False, "implausibly large coupling"
+        # sizes: stated priors (:mod:`.priors`), no hard caps
+        vals = {}
+        if t.effect == "coupling":
+            vals["load_coupling.kappa"] = v["kappa"]
+        if t.effect == "offset":
+            rms = float(np.sqrt(fit.rss / max(fit.n, 1)))
+            vals["load_offset.ratio"] = max(abs(x) for x in v.values()) / max(rms, 1e-300)
+        dbic = fit.bic - self._cur_bic if self._cur_bic is not None else -np.inf
+        chk = priors.check(vals, dbic, DBIC_MAX)
+        self.prior_checks[id(t)] = (t, chk)
+        if not chk.passes:
+            return False, chk.reason()
         return True, ""
 
 
@@ -409,7 +481,7 @@ class LoadSession:
         t = fit.terms[ti]
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
-            return periodic_report(fit, ti), {}
+            return periodic_report(fit, ti), periodic_intervals(fit, ti, [r.t for r in self.data.runs])
         if t.effect == "offset":
             o = np.array(list(vals.values()))
             return {"max_abs_offset": float(np.max(np.abs(o)))}, {}
@@ -509,5 +581,26 @@ class LoadSession:
     def free_fit_reference(self) -> None:
         return None
 
+    validation_measure = (
+        "one-step-ahead (innovation) error of the fitted spectral model on the held-out "
+        "blocks over their standard deviation (a spectral model predicts one step, not a "
+        "free run)"
+    )
+
+    def held_out_text(self) -> str:
+        n = len(self.data.val_runs)
+        return (
+            f"the last {100 * HOLDOUT:g} % of each of {n} runs (at most down to 512 estimation "
+            "samples)"
+        )
+
+    def validation_nrmse(self, fits: Mapping[str, ChannelFit]) -> dict[str, float | None]:
+        return {p.channel: p.validation_error(fits[p.channel]) for p in self.problems}
+
     def extra_sections(self, result: LoopResult) -> dict:
-        return {}
+        from .forced import prior_section, validation_section
+
+        return {
+            "validation": validation_section(self, result),
+            "priors": prior_section(self.problems, result),
+        }

@@ -11,7 +11,7 @@ whether the prior decided the outcome (accepted without it, rejected with it).
 Defaults (quantities that are not a fitted parameter are derived, stated in the table)::
 
     key                                   lo      hi     scale  unit   why [est]
-    added_mass.c_m / added_mass.c_j       0       5      1.0    -      bluff bodies 0.2-2 (seed 1.79, 0.61)
+    added_mass.c_m / added_mass.c_j       0       5      0.5    -      bluff bodies 0.2-2 (seed 1.79, 0.61)
     aero_stiffness.rel_dG0                -0.5    0.5    0.25   -      |dG0| over the static derivative (or 0.05 absolute)
     aero_damping.dG1                      -5      5      2.5    -      QUM heave damping is -2.5
     time_delay.tau_s                      0       0.02   0.01   s      DAQ / filter delays of a few ms
@@ -62,8 +62,8 @@ class Prior:
 
 DEFAULTS: dict[str, Prior] = {
     # [est] bluff bodies carry added-mass coefficients of order 0.2-2 (seed: 1.79, 0.61)
-    "added_mass.c_m": Prior(0.0, 5.0, 1.0, "", "added-mass coefficient, heave"),
-    "added_mass.c_j": Prior(0.0, 5.0, 1.0, "", "added-inertia coefficient, pitch"),
+    "added_mass.c_m": Prior(0.0, 5.0, 0.5, "", "added-mass coefficient, heave"),
+    "added_mass.c_j": Prior(0.0, 5.0, 0.5, "", "added-inertia coefficient, pitch"),
     # [est] a dynamic stiffness within half the static derivative
     "aero_stiffness.rel_dG0": Prior(-0.5, 0.5, 0.25, "", "dG0 over max(|static|, 0.1)"),
     # [est] the QUM heave damping of the example is -2.5
@@ -76,6 +76,7 @@ DEFAULTS: dict[str, Prior] = {
     # [est] balance crosstalk of a few tens of %
     "coupling.kappa": Prior(-0.3, 0.3, 0.3, "", "crosstalk (forced oscillation)"),
     "offset.offset": Prior(-0.2, 0.2, 0.1, "", "zero shift, coefficient units"),
+    "load_offset.ratio": Prior(0.0, 20.0, 10.0, "", "largest per-run shift / residual rms"),
     "load_coupling.kappa": Prior(-10.0, 10.0, 5.0, "", "regression on another load"),
 }
 
