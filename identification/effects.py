@@ -345,21 +345,24 @@ def resonance_term(
     fn_bounds: tuple[float, float],
     zeta_bounds: tuple[float, float],
     zeta_grid: Sequence[float],
+    floor: bool = False,
 ) -> Term:
     """``sensor_resonance``: a second-order mode in cascade with the output (natural
     frequency ``fn_hz`` searched from ``fn_grid`` in ``fn_bounds``, Hz; damping ratio
-    ``zeta`` from 0.05 in ``zeta_bounds``). A noise term: the mode colours the noise."""
-    return Term(
-        "sensor_resonance",
-        channel,
-        "",
-        (
-            Param("fn_hz", fn_grid[0], *fn_bounds, False, tuple(fn_grid), "Hz"),
-            Param("zeta", 0.05, *zeta_bounds, False, tuple(zeta_grid)),
-        ),
-        primary=None,
-        noise=True,
-    )
+    ``zeta`` from 0.05 in ``zeta_bounds``). A noise term: the mode colours the noise.
+
+    ``floor``: part of the noise does not pass the mode (sensor and amplifier noise added
+    after the balance), so the noise model's factor is a peak of finite height over a floor
+    (zeros damped ``zeta`` x ``ratio``, ``ratio`` searched in [1, 200]) rather than a pure
+    pole pair; a pure pole pair then forces the AR part to fill the notch its inverse digs,
+    which pulls ``fn_hz`` and ``zeta`` off the truth."""
+    params = [
+        Param("fn_hz", fn_grid[0], *fn_bounds, False, tuple(fn_grid), "Hz"),
+        Param("zeta", 0.05, *zeta_bounds, False, tuple(zeta_grid)),
+    ]
+    if floor:
+        params.append(Param("ratio", 5.0, 1.0, 200.0, False, (5.0,)))
+    return Term("sensor_resonance", channel, "", tuple(params), primary=None, noise=True)
 
 
 def resonant(fit: ChannelFit, ti: int) -> bool:
@@ -398,7 +401,9 @@ def noise_factors(
     out: list[NoiseFactor] = []
     for i, t in enumerate(terms):
         if t.effect == "sensor_resonance":
-            out.append(("resonance", nl[(i, "fn_hz")], nl[(i, "zeta")], 0.0))
+            z = nl[(i, "zeta")]
+            zd = min(0.999, z * nl[(i, "ratio")]) if (i, "ratio") in nl else 0.0
+            out.append(("resonance", nl[(i, "fn_hz")], z, zd))
         elif t.effect == "coloured_disturbance":
             z = nl[(i, "zeta")]
             out.append(("band", nl[(i, band_centre)], z, min(0.999, z * nl[(i, "ratio")])))

@@ -33,6 +33,7 @@ from aerohandling.measurements.bundle import Bundle, BundleError
 from .core import (
     ALPHA,
     DBIC_MAX,
+    Z95,
     ChannelFit,
     ChannelProblem,
     Diagnosis,
@@ -412,6 +413,8 @@ class ForcedChannel(ChannelProblem):
         self._cur_bic: float | None = None  # BIC of the model the candidates are tried on
         #: prior checks of the judged candidates, by id of the candidate term
         self.prior_checks: dict[int, tuple[Term, priors.PriorCheck]] = {}
+        self._hyp: dict[int, tuple[ChannelFit, dict | None]] = {}  # lag_hypothesis by fit
+        self._design_memo: dict = {}
 
     # -- ChannelProblem -------------------------------------------------------------------
     def observations(self) -> list[np.ndarray]:
@@ -491,6 +494,20 @@ class ForcedChannel(ChannelProblem):
         return self._g_cache[key]
 
     def design(self, terms, nl, fixed):
+        # the noise-only parameters (a resonance's floor ratio) do not change the design:
+        # a small memo spares the trial points and Jacobian columns that only move them
+        fkey = b"" if fixed is None else fixed.tobytes()
+        key = (tuple(terms), fkey, tuple(sorted((k, v) for k, v in nl.items() if k[1] != "ratio")))
+        memo = self._design_memo
+        if key in memo:
+            return memo[key]
+        out = self._design(terms, nl, fixed)
+        if len(memo) > 6:
+            memo.pop(next(iter(memo)))
+        memo[key] = out
+        return out
+
+    def _design(self, terms, nl, fixed):
         d = self.data
         fixed = self._fx if fixed is None else fixed
         fkey = fixed.tobytes()
@@ -777,6 +794,15 @@ class ForcedChannel(ChannelProblem):
             tests.append(
                 (pk.p_value, Finding("spectral", ch, desc, pk.p_value, pk.f_hz, None, extra))
             )
+        hyp = self.lag_hypothesis(fit)
+        if hyp is not None and hyp["delta_bic"] < DBIC_MAX:
+            desc = (
+                "whole-hypothesis check: the added mass together with a first-order lag of the "
+                f"measurement chain lowers the BIC by {-hyp['delta_bic']:.1f} (tau "
+                f"{1e3 * hyp['tau_s']:.2g} ms): the residual tests alone cannot see a lag "
+                "that the added mass has partly absorbed"
+            )
+            tests.append((hyp["p"], Finding("forcing", ch, desc, hyp["p"])))
         adj = holm([p for p, _ in tests])
         findings = [
             replace(f, p_value=float(q)) for (p, f), q in zip(tests, adj, strict=True) if q < ALPHA
@@ -798,6 +824,86 @@ class ForcedChannel(ChannelProblem):
             "frf_residual": frf,
         }
         return Diagnosis(ch, findings, summary, arrays)
+
+    def lag_hypothesis(self, fit: ChannelFit) -> dict | None:
+        """Whole-hypothesis comparison of 'added mass' against 'added mass and a first-order
+        lag' (the lag's in-phase part on the damping term, -G1 w^2 tau L/U, is an s^2 term in
+        heave, so an added mass fitted alone absorbs it and comes out low with a tight
+        interval; its quadrature part, w tau x the whole response, is left in heave AND pitch
+        runs). For a fit holding an added mass and no measurement-chain term: the joint fit's
+        dBIC, tau, its likelihood-ratio p and the added mass's interval in the joint fit (so
+        an undecided comparison can widen the reported interval). Cached per fit."""
+        key = id(fit)
+        if key in self._hyp:
+            return self._hyp[key][1]
+        have = {t.effect for t in fit.terms}
+        out = None
+        ti_am = fit.term_index("added_mass")
+        if ti_am is not None and not have & set(CHAIN) and any(
+            r.static is False for r in self.data.runs
+        ):
+            out = self._lag_score(fit, ti_am)
+        self._hyp[key] = (fit, out)
+        return out
+
+    def _lag_score(self, fit: ChannelFit, ti_am: int) -> dict | None:
+        """Score (Lagrange-multiplier) form of the joint fit: the lag enters at tau = 0 as
+        the column d(prediction)/d tau = -s x the whole chain-passing response; regressed
+        jointly with the fit's linear columns on the whitened residual, it gives the RSS
+        drop (-> dBIC and a likelihood-ratio p), tau and the added mass's shift and variance
+        inflation, from one linear least squares instead of a nonlinear fit."""
+        from scipy import stats as _st
+
+        nl, lin = {}, []
+        for j, (i, n) in enumerate(fit.names):
+            prm = next(p for p in fit.terms[i].params if p.name == n)
+            if prm.linear:
+                lin.append(j)
+            else:
+                nl[(i, n)] = float(fit.theta[j])
+        beta = fit.theta[lin]
+        h = 1e-5  # s
+        lag = Term("first_order_lag", self.channel, "", (Param("tau_s", h, linear=False),))
+        terms = fit.terms + (lag,)
+        nl_h = dict(nl)
+        nl_h[(len(terms) - 1, "tau_s")] = h
+        y0h, Xh = self.design(terms, nl_h, None)
+        col = [
+            (a + (b @ beta if beta.size else 0.0) - p) / h
+            for a, b, p in zip(y0h, Xh, fit.prediction, strict=True)
+        ]
+        _, X = self.design(fit.terms, nl, None)
+        nz = fit.noise
+        cw = np.concatenate(nz.whiten_all(col))
+        Xw = np.vstack(nz.whiten_all(X)) if beta.size else np.zeros((cw.size, 0))
+        r = np.concatenate(fit.white)
+        A = np.column_stack([Xw, cw])
+        G = gram_pinv(A)
+        coef = G @ (A.T @ r)
+        rss1 = float(np.sum((r - A @ coef) ** 2))
+        rss0 = float(r @ r)
+        n_all = int(sum(a.size for a in fit.residual))
+        dbic = n_all * float(np.log(max(rss1, 1e-300) / max(rss0, 1e-300))) + float(np.log(n_all))
+        name = fit.terms[ti_am].params[0].name
+        j_am = fit.names.index((ti_am, name))
+        k_am = lin.index(j_am) if j_am in lin else None
+        if k_am is None:
+            return None
+        G0 = gram_pinv(Xw)
+        infl = float(np.sqrt(max(G[k_am, k_am], 0.0) / max(G0[k_am, k_am], 1e-300)))
+        v_joint = float(fit.theta[j_am] + coef[k_am])
+        half = Z95 * fit.std(ti_am, name) * infl
+        lr = max(fit.n * float(np.log(rss0 / max(rss1, 1e-300))), 0.0)
+        return {
+            "delta_bic": dbic,
+            "tau_s": float(coef[-1]),
+            "p": float(_st.chi2.sf(lr, 1)),
+            "param": name,
+            "joint_value": v_joint,
+            "joint_ci95": [v_joint - half, v_joint + half],
+            "alone_value": float(fit.theta[j_am]),
+            "alone_ci95": list(fit.ci95(ti_am, name)),
+        }
 
     # -- candidates -----------------------------------------------------------------------
     def candidates(self, fit: ChannelFit, diag: Diagnosis) -> list[Term]:
@@ -859,9 +965,17 @@ class ForcedChannel(ChannelProblem):
             grid = tuple(dict.fromkeys(round(f, 2) for f in hints)) or tuple(
                 f for f in (20.0, 40.0, 80.0, 150.0) if fn_lo < f < fn_hi
             )
-            # a balance / mount mode: above the forcing, damping up to 0.7
+            # a balance / mount mode: above the forcing, damping up to 0.7. Where the mode
+            # shows as a peak of the residual PSD in the band (it rings with the turbulence),
+            # the noise around it decides fn and zeta, and the noise factor gets its floor
+            # (noise added after the balance; see resonance_term)
+            floor = any(fn_lo < f < fn_hi for f in peak_f)
             return (
-                [resonance_term(ch, grid[:3], (fn_lo, fn_hi), (0.005, 0.7), (0.03, 0.12))]
+                [
+                    resonance_term(
+                        ch, grid[:3], (fn_lo, fn_hi), (0.005, 0.7), (0.03, 0.12), floor=floor
+                    )
+                ]
                 if grid
                 else []
             )
@@ -1108,7 +1222,16 @@ class ForcedSession:
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
             return periodic_report(fit, ti), periodic_intervals(fit, ti, [r.t for r in self.data.runs])
-        return vals, {n: list(fit.ci95(ti, n)) for n in vals}
+        cis = {n: list(fit.ci95(ti, n)) for n in vals}
+        if t.effect == "added_mass":
+            # an undecided whole-hypothesis comparison (the lag lowers the BIC, but by less
+            # than the acceptance margin): the interval covers both hypotheses' values
+            p = next(q for q in self.problems if q.channel == t.channel)
+            h = p._hyp.get(id(fit), (None, None))[1]
+            if h is not None and DBIC_MAX <= h["delta_bic"] < 0:
+                n = h["param"]
+                cis[n] = [min(cis[n][0], h["joint_ci95"][0]), max(cis[n][1], h["joint_ci95"][1])]
+        return vals, cis
 
     # -- evidence -------------------------------------------------------------------------
     def residual_shape(self, diag: Diagnosis, motion: str) -> str:
