@@ -30,6 +30,7 @@ from aerohandling.aero_models.transient import TransientAeroModel, TransientAero
 from aerohandling.core.report import P_FLOOR
 from aerohandling.measurements.bundle import Bundle, BundleError
 
+from . import priors
 from .core import (
     ALPHA,
     DBIC_MAX,
@@ -62,7 +63,6 @@ from .effects import (
     resonance_term,
     resonant,
 )
-from . import priors
 from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
@@ -839,8 +839,10 @@ class ForcedChannel(ChannelProblem):
         have = {t.effect for t in fit.terms}
         out = None
         ti_am = fit.term_index("added_mass")
-        if ti_am is not None and not have & set(CHAIN) and any(
-            r.static is False for r in self.data.runs
+        if (
+            ti_am is not None
+            and not have & set(CHAIN)
+            and any(r.static is False for r in self.data.runs)
         ):
             out = self._lag_score(fit, ti_am)
         self._hyp[key] = (fit, out)
@@ -1221,7 +1223,8 @@ class ForcedSession:
         t = fit.terms[ti]
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
-            return periodic_report(fit, ti), periodic_intervals(fit, ti, [r.t for r in self.data.runs])
+            times = [r.t for r in self.data.runs]
+            return periodic_report(fit, ti), periodic_intervals(fit, ti, times)
         cis = {n: list(fit.ci95(ti, n)) for n in vals}
         if t.effect == "added_mass":
             # an undecided whole-hypothesis comparison (the lag lowers the BIC, but by less

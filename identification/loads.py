@@ -209,7 +209,8 @@ class LoadChannel(ChannelProblem):
         _, X = self.design(fit.terms, nl, None, runs)
         beta = fit.theta[:nlin]
         idx = sorted(d.val_runs)
-        e = [runs[i].y[self.channel] - (X[i] @ beta if beta.size else 0.0) for i in range(len(runs))]
+        ys = [r.y[self.channel] for r in runs]
+        e = [y - (x @ beta if beta.size else 0.0) for y, x in zip(ys, X, strict=True)]
         w = fit.noise.whiten_all(e)
         wv = np.concatenate([w[i] for i in idx])
         yv = np.concatenate([runs[i].y[self.channel] for i in idx])
@@ -481,7 +482,8 @@ class LoadSession:
         t = fit.terms[ti]
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
-            return periodic_report(fit, ti), periodic_intervals(fit, ti, [r.t for r in self.data.runs])
+            times = [r.t for r in self.data.runs]
+            return periodic_report(fit, ti), periodic_intervals(fit, ti, times)
         if t.effect == "offset":
             o = np.array(list(vals.values()))
             return {"max_abs_offset": float(np.max(np.abs(o)))}, {}

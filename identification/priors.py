@@ -10,16 +10,17 @@ whether the prior decided the outcome (accepted without it, rejected with it).
 
 Defaults (quantities that are not a fitted parameter are derived, stated in the table)::
 
-    key                                   lo      hi     scale  unit   why [est]
-    added_mass.c_m / added_mass.c_j       0       5      0.5    -      bluff bodies 0.2-2 (seed 1.79, 0.61)
-    aero_stiffness.rel_dG0                -0.5    0.5    0.25   -      |dG0| over the static derivative (or 0.05 absolute)
-    aero_damping.dG1                      -5      5      2.5    -      QUM heave damping is -2.5
-    time_delay.tau_s                      0       0.02   0.01   s      DAQ / filter delays of a few ms
-    first_order_lag.tau_s                 0       0.02   0.01   s      balance / amplifier filters
-    nonlinear_stiffness.ratio             0       0.5    0.5    -      nonlinear over linear part at the largest amplitude
-    coupling.kappa                        -0.3    0.3    0.3    -      balance crosstalk (forced oscillation)
-    offset.offset                         -0.2    0.2    0.1    -      balance zero shift (coefficient units)
-    load_coupling.kappa                   -10     10     5      -      shared wake mode between load channels
+    key                         lo     hi    scale unit  quantity [est: why]
+    added_mass.c_m, .c_j        0      5     0.5   -     coefficient (bluff bodies 0.2-2)
+    aero_stiffness.rel_dG0      -0.5   0.5   0.25  -     dG0 / max(|static deriv.|, 0.1)
+    aero_damping.dG1            -5     5     2.5   -     extra heave damping (QUM: -2.5)
+    time_delay.tau_s            0      0.02  0.01  s     chain delay (DAQ: a few ms)
+    first_order_lag.tau_s       0      0.02  0.01  s     chain lag (balance filters)
+    nonlinear_stiffness.ratio   0      0.5   0.5   -     nonlinear / linear part at max q
+    coupling.kappa              -0.3   0.3   0.3   -     balance crosstalk
+    offset.offset               -0.2   0.2   0.1   -     zero shift (coefficient units)
+    load_offset.ratio           0      20    10    -     largest shift / residual rms
+    load_coupling.kappa         -10    10    5     -     regression on another load
 
 The nonlinear-stiffness prior used to be the hard cap "nonlinear part over half the linear
 one", which rejected a true 72 % nonlinearity; as a prior, such a value costs
@@ -93,7 +94,9 @@ def resolve(overrides: PriorSpec | None = None, defaults: Mapping[str, Prior] = 
     table = dict(defaults)
     for key, val in (overrides or {}).items():
         if not isinstance(key, str) or "." not in key:
-            raise ValueError(f"priors: key {key!r} must be 'effect.param' (e.g. {next(iter(DEFAULTS))!r})")
+            raise ValueError(
+                f"priors: key {key!r} must be 'effect.param' (e.g. {next(iter(DEFAULTS))!r})"
+            )
         if val is None:
             table.pop(key, None)
             continue

@@ -84,7 +84,9 @@ def foreign_bundle(
             ph = rng.uniform(0, 2 * np.pi)
             h2 = 0.02 * a * scale  # shaker second harmonic
             qv = a * scale * np.sin(w * th + ph) + h2 * np.sin(2 * w * th + 2 * ph + 0.4)
-            qd = a * scale * w * np.cos(w * th + ph) + 2 * w * h2 * np.cos(2 * w * th + 2 * ph + 0.4)
+            qd = a * scale * w * np.cos(w * th + ph) + 2 * w * h2 * np.cos(
+                2 * w * th + 2 * ph + 0.4
+            )
             qdd = -a * scale * w**2 * np.sin(w * th + ph) - 4 * w**2 * h2 * np.sin(
                 2 * w * th + 2 * ph + 0.4
             )
