@@ -1162,8 +1162,19 @@ class ForcedSession:
         self.channels = [p.channel for p in self.problems]
 
     def run_loop(self, max_steps: int, log: Log = None) -> LoopResult:
-        """The loop over CZ and CMY together (the best candidate of either is applied)."""
-        return close_loop(self.problems, max_steps=max_steps, log=log)
+        """The loop over CZ and CMY together (the best candidate of either is applied) on
+        the estimation part, each candidate judged on the held-out blocks too; then every
+        model of the loop refitted on all the data (:func:`refit_result`): the held-out
+        blocks judged the structure, every sample informs its parameters. The loop's own
+        session and result stay as ``est_session`` / ``est_result`` (validation section)."""
+        res = close_loop(self.problems, max_steps=max_steps, log=log)
+        if not self.data.val_runs:
+            return res
+        self.est_session = copy.copy(self)
+        self.est_result = res
+        self.data = ForcedOscillationData(self.bundle, holdout=0.0)
+        self.problems = [ForcedChannel(self.data, c, self.model) for c in CHANNELS]
+        return refit_result(res, self.problems)
 
     # -- error measures -------------------------------------------------------------------
     validation_measure = (
@@ -1415,10 +1426,60 @@ class ForcedSession:
         return {p.channel: p.validation_error(fits[p.channel]) for p in self.problems}
 
     def extra_sections(self, result: LoopResult) -> dict:
+        est = getattr(self, "est_session", self)
+        res = getattr(self, "est_result", result)
         return {
-            "validation": validation_section(self, result),
-            "priors": prior_section(self.problems, result),
+            "validation": validation_section(est, res),
+            "priors": prior_section(est.problems, res),
         }
+
+
+def refit_result(res: LoopResult, problems: Sequence[ChannelProblem]) -> LoopResult:
+    """``res`` with every fit (base, after each step, final) refitted with the same
+    structure on ``problems`` (the same channels on all the data), started from the loop's
+    values, and rediagnosed; steps keep their dBIC, alternatives and validation errors from
+    the loop; the attempts are the loop's."""
+    from .core import fit_channel
+
+    by_ch = {p.channel: p for p in problems}
+    fits: dict[int, ChannelFit] = {}
+    diags: dict[int, Diagnosis] = {}
+
+    def refit(f: ChannelFit) -> ChannelFit:
+        if id(f) not in fits:
+            start = {(i, n): f.theta[j] for j, (i, n) in enumerate(f.names)}
+            fits[id(f)] = fit_channel(by_ch[f.channel], f.terms, start=start)
+        return fits[id(f)]
+
+    def diag(f: ChannelFit) -> Diagnosis:
+        g = refit(f)
+        if id(g) not in diags:
+            diags[id(g)] = by_ch[g.channel].diagnose(g)
+        return diags[id(g)]
+
+    steps = []
+    for st in res.steps:
+        fa = refit(st.fit_after)
+        ti = len(fa.terms) - 1
+        vals = fa.term_values(ti)
+        steps.append(
+            replace(
+                st,
+                fit_before=refit(st.fit_before),
+                fit_after=fa,
+                diag_before=diag(st.fit_before),
+                params=vals,
+                ci95={n: fa.ci95(ti, n) for n in vals},
+            )
+        )
+    return LoopResult(
+        {c: refit(f) for c, f in res.base.items()},
+        {c: diag(f) for c, f in res.base.items()},
+        {c: refit(f) for c, f in res.final.items()},
+        {c: diag(f) for c, f in res.final.items()},
+        steps,
+        res.attempts,
+    )
 
 
 def validation_section(session, result: LoopResult) -> dict:

@@ -17,6 +17,7 @@ Strouhal number St = f sqrt(A) / U is not assumed but can be checked. What it la
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
@@ -132,7 +133,7 @@ class LRun:
 
 
 class LoadData:
-    def __init__(self, bundle: Bundle):
+    def __init__(self, bundle: Bundle, holdout: float = HOLDOUT):
         self.bundle = bundle
         body = bundle.body
         self.L = float(body["L_m"])
@@ -148,8 +149,8 @@ class LoadData:
                     "needs at least 512"
                 )
             n = r.t.size
-            m = n - min(int(round(HOLDOUT * n)), n - 512)
-            if n - m >= HOLDOUT_MIN:
+            m = n - min(int(round(holdout * n)), n - 512)
+            if holdout > 0 and n - m >= HOLDOUT_MIN:
                 est = LRun(rid, r.t[:m], U, {k: v[:m] for k, v in r.signals.items()})
                 est.t_ref = float(est.t.mean())
                 self.val_runs[len(self.runs)] = LRun(
@@ -461,7 +462,18 @@ class LoadSession:
         self.problems = [LoadChannel(self.data, c) for c in self.data.channels]
 
     def run_loop(self, max_steps: int, log: Log = None) -> LoopResult:
-        return close_loop(self.problems, max_steps=max_steps, log=log)
+        """The loop on the estimation part (candidates judged on the held-out blocks too),
+        then every model refitted on all the data (as :meth:`.forced.ForcedSession.run_loop`)."""
+        from .forced import refit_result
+
+        res = close_loop(self.problems, max_steps=max_steps, log=log)
+        if not self.data.val_runs:
+            return res
+        self.est_session = copy.copy(self)
+        self.est_result = res
+        self.data = LoadData(self.bundle, holdout=0.0)
+        self.problems = [LoadChannel(self.data, c) for c in self.data.channels]
+        return refit_result(res, self.problems)
 
     def nrmse(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
         """One-step-ahead prediction error of the spectral model (innovation over signal rms)."""
@@ -602,7 +614,9 @@ class LoadSession:
     def extra_sections(self, result: LoopResult) -> dict:
         from .forced import prior_section, validation_section
 
+        est = getattr(self, "est_session", self)
+        res = getattr(self, "est_result", result)
         return {
-            "validation": validation_section(self, result),
-            "priors": prior_section(self.problems, result),
+            "validation": validation_section(est, res),
+            "priors": prior_section(est.problems, res),
         }
