@@ -1051,6 +1051,46 @@ class ForcedChannel(ChannelProblem):
                     f"an s^2 term from {len(fst)} {motion} frequency cannot be told from a "
                     "dynamic stiffness change (needs at least two f*)"
                 )
+        if t.effect == "nonlinear_stiffness":
+            return self._nonlinear_signature(fit, ti)
+        return True, ""
+
+    def _nonlinear_signature(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
+        """A nonlinear stiffness k q^2 (q^3) on input q must show in the dynamic runs of its
+        own motion as what it is there: the oscillating part of q^2 (second harmonic, q^3:
+        first and third) of that motion. The full estimate also draws on the run means and,
+        through the static adjustment, on the static fit (Cbar): another input's
+        nonlinearity biases the static fit and every dynamic run's mean, and a q^2 column of
+        the wrong input then explains that bias (a spurious pitch-input nonlinearity when the
+        heave one is missing). The estimate from the oscillating part alone, with the
+        candidate's own residual, must be significant (|t| > 3) and of the same sign."""
+        t = fit.terms[ti]
+        inp = t.target.split(":")[0]
+        motion = "heave" if inp == "z" else "pitch"
+        pname = t.params[0].name
+        k = fit.value(ti, pname)
+        cols = []
+        for run in self.data.runs:
+            if run.static or run.motion != motion:
+                cols.append(np.zeros(run.n))
+                continue
+            q = run.input_series[inp]
+            c = q**2 if pname == "k2" else q**3
+            cols.append(c - c.mean())
+        cw = np.concatenate(fit.noise.whiten_all(cols))
+        e = np.concatenate(fit.white) + k * cw
+        cc = float(cw @ cw)
+        if cc <= 0:
+            return False, f"no oscillating {pname} part in the {motion} runs"
+        kh = float(cw @ e) / cc
+        se = float(np.sqrt(fit.rss / max(fit.n, 1) / cc))
+        if not (abs(kh) > 3 * se and np.sign(kh) == np.sign(k)):
+            return False, (
+                f"its harmonic signature in the {motion} runs is not significant or of the other "
+                f"sign ({pname} from it {kh:.3g} +- {se:.2g}, full estimate {k:.3g}): the "
+                "estimate rests on run means / the static fit (a bias another input's "
+                "nonlinearity leaves there)"
+            )
         return True, ""
 
     def prior_values(self, fit: ChannelFit, ti: int) -> dict[str, float]:
@@ -1431,7 +1471,26 @@ class ForcedSession:
         return {
             "validation": validation_section(est, res),
             "priors": prior_section(est.problems, res),
+            "hypotheses": self.hypotheses(result),
         }
+
+    def hypotheses(self, result: LoopResult) -> list[dict]:
+        """Whole-hypothesis comparison per channel of the final model holding an added mass
+        and no measurement-chain term: added mass alone against added mass + first-order
+        lag (:meth:`ForcedChannel.lag_hypothesis`), with the verdict: 'lag' (the joint
+        hypothesis wins by more than the acceptance margin: the loop then tries the lag),
+        'near-tie' (it lowers the BIC by less: the reported interval of the added mass spans
+        both) or 'added mass' (the lag adds nothing)."""
+        out = []
+        for p in self.problems:
+            f = result.final[p.channel]
+            h = p.lag_hypothesis(f)
+            if h is None:
+                continue
+            d = h["delta_bic"]
+            verdict = "lag" if d < DBIC_MAX else ("near-tie" if d < 0 else "added mass")
+            out.append({"channel": p.channel, "verdict": verdict, **h})
+        return out
 
 
 def refit_result(res: LoopResult, problems: Sequence[ChannelProblem]) -> LoopResult:
