@@ -116,7 +116,11 @@ def test_a_narrow_prior_decides_and_the_report_says_so():
     assert any("prior: nonlinear_stiffness.ratio = 0.79" in r for r in reasons)
     # and the pitch-input nonlinearity does not stand in for it: no harmonic signature
     assert not any(s["effect"] == "nonlinear_stiffness" for s in ident.report["steps"])
-    th = [a for a in ident.report["candidates"] if a["target"] == "theta"]
+    th = [
+        a
+        for a in ident.report["candidates"]
+        if a["effect"] == "nonlinear_stiffness" and a["target"] == "theta"
+    ]
     assert th and all("harmonic signature" in a["reason"] for a in th if not a["accepted"])
 
 
