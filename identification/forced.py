@@ -1280,8 +1280,18 @@ class ForcedSession:
         if t.effect == "added_mass":
             # an undecided whole-hypothesis comparison (the lag lowers the BIC, but by less
             # than the acceptance margin): the interval covers both hypotheses' values
-            p = next(q for q in self.problems if q.channel == t.channel)
-            h = p._hyp.get(id(fit), (None, None))[1]
+            pools = [self.problems] + [getattr(self, "est_session", self).problems]
+            p = next(
+                (
+                    q
+                    for ps in pools
+                    for q in ps
+                    if q.channel == t.channel
+                    and [a.size for a in q.observations()] == [a.size for a in fit.residual]
+                ),
+                None,
+            )
+            h = p.lag_hypothesis(fit) if p is not None else None
             if h is not None and DBIC_MAX <= h["delta_bic"] < 0:
                 n = h["param"]
                 cis[n] = [min(cis[n][0], h["joint_ci95"][0]), max(cis[n][1], h["joint_ci95"][1])]
@@ -1496,25 +1506,20 @@ class ForcedSession:
 def refit_result(res: LoopResult, problems: Sequence[ChannelProblem]) -> LoopResult:
     """``res`` with every fit (base, after each step, final) refitted with the same
     structure on ``problems`` (the same channels on all the data), started from the loop's
-    values, and rediagnosed; steps keep their dBIC, alternatives and validation errors from
-    the loop; the attempts are the loop's."""
+    values; the diagnoses (residual tests) stay the loop's, on the estimation part (a
+    rediagnosis on all data would cost 0.6 s of the example's 10 s budget and test the same
+    structure); steps keep their dBIC, alternatives and validation errors from the loop; the
+    attempts are the loop's."""
     from .core import fit_channel
 
     by_ch = {p.channel: p for p in problems}
     fits: dict[int, ChannelFit] = {}
-    diags: dict[int, Diagnosis] = {}
 
     def refit(f: ChannelFit) -> ChannelFit:
         if id(f) not in fits:
             start = {(i, n): f.theta[j] for j, (i, n) in enumerate(f.names)}
             fits[id(f)] = fit_channel(by_ch[f.channel], f.terms, start=start)
         return fits[id(f)]
-
-    def diag(f: ChannelFit) -> Diagnosis:
-        g = refit(f)
-        if id(g) not in diags:
-            diags[id(g)] = by_ch[g.channel].diagnose(g)
-        return diags[id(g)]
 
     steps = []
     for st in res.steps:
@@ -1526,16 +1531,15 @@ def refit_result(res: LoopResult, problems: Sequence[ChannelProblem]) -> LoopRes
                 st,
                 fit_before=refit(st.fit_before),
                 fit_after=fa,
-                diag_before=diag(st.fit_before),
                 params=vals,
                 ci95={n: fa.ci95(ti, n) for n in vals},
             )
         )
     return LoopResult(
         {c: refit(f) for c, f in res.base.items()},
-        {c: diag(f) for c, f in res.base.items()},
+        dict(res.base_diag),
         {c: refit(f) for c, f in res.final.items()},
-        {c: diag(f) for c, f in res.final.items()},
+        dict(res.final_diag),
         steps,
         res.attempts,
     )
