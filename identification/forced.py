@@ -1208,13 +1208,16 @@ class ForcedSession:
         blocks judged the structure, every sample informs its parameters. The loop's own
         session and result stay as ``est_session`` / ``est_result`` (validation section)."""
         res = close_loop(self.problems, max_steps=max_steps, log=log)
+        self.near_ties = near_ties(res)
         if not self.data.val_runs:
             return res
         self.est_session = copy.copy(self)
         self.est_result = res
         self.data = ForcedOscillationData(self.bundle, holdout=0.0)
         self.problems = [ForcedChannel(self.data, c, self.model) for c in CHANNELS]
-        return refit_result(res, self.problems)
+        out = refit_result(res, self.problems)
+        self._final_ids = {id(f) for f in out.final.values()}
+        return out
 
     # -- error measures -------------------------------------------------------------------
     validation_measure = (
@@ -1277,6 +1280,14 @@ class ForcedSession:
             times = [r.t for r in self.data.runs]
             return periodic_report(fit, ti), periodic_intervals(fit, ti, times)
         cis = {n: list(fit.ci95(ti, n)) for n in vals}
+        if t.effect == "added_mass" and id(fit) in getattr(self, "_final_ids", ()):
+            # near-tie alternatives of a step on this channel: the final interval spans the
+            # added mass each alternative model gave (near_ties)
+            for nt in getattr(self, "near_ties", []):
+                if nt["channel"] == t.channel and nt["param"] in cis:
+                    n = nt["param"]
+                    lo, hi = nt["span_ci95"]
+                    cis[n] = [min(cis[n][0], lo), max(cis[n][1], hi)]
         if t.effect == "added_mass":
             # an undecided whole-hypothesis comparison (the lag lowers the BIC, but by less
             # than the acceptance margin): the interval covers both hypotheses' values
@@ -1482,6 +1493,7 @@ class ForcedSession:
             "validation": validation_section(est, res),
             "priors": prior_section(est.problems, res),
             "hypotheses": self.hypotheses(result),
+            "near_ties": getattr(self, "near_ties", []),
         }
 
     def hypotheses(self, result: LoopResult) -> list[dict]:
@@ -1501,6 +1513,50 @@ class ForcedSession:
             verdict = "lag" if d < DBIC_MAX else ("near-tie" if d < 0 else "added mass")
             out.append({"channel": p.channel, "verdict": verdict, **h})
         return out
+
+
+def near_ties(res: LoopResult) -> list[dict]:
+    """For every step with near-tie alternatives (accepted rivals of the same round and
+    channel within ``AMBIGUOUS`` BIC units): the added-mass parameter under the chosen model
+    and under each alternative, and the span of their 95 % intervals (what the data cannot
+    decide between, the reported final interval includes)."""
+    out = []
+    for st in res.steps:
+        if not st.alternatives:
+            continue
+        rnd = next((a.round for a in res.attempts if a.term is st.term), None)
+        alts = {(e, t) for e, t, _ in st.alternatives}
+        rivals = [
+            a
+            for a in res.attempts
+            if a.round == rnd
+            and a.accepted
+            and a.fit is not None
+            and a.term.channel == st.term.channel
+            and (a.term.effect, a.term.target) in alts
+        ]
+        ti = st.fit_after.term_index("added_mass")
+        if ti is None:
+            continue
+        name = st.fit_after.terms[ti].params[0].name
+        models = [(st.term.label, st.fit_after)] + [(a.term.label, a.fit) for a in rivals]
+        rows = []
+        for label, f in models:
+            j = f.term_index("added_mass")
+            rows.append(
+                {"model": label, "value": f.value(j, name), "ci95": list(f.ci95(j, name))}
+            )
+        out.append(
+            {
+                "channel": st.term.channel,
+                "step": st.term.label,
+                "alternatives": [a.term.label for a in rivals],
+                "param": name,
+                "under_each": rows,
+                "span_ci95": [min(r["ci95"][0] for r in rows), max(r["ci95"][1] for r in rows)],
+            }
+        )
+    return out
 
 
 def refit_result(res: LoopResult, problems: Sequence[ChannelProblem]) -> LoopResult:

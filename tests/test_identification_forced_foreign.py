@@ -206,3 +206,23 @@ def test_foreign_generator_is_deterministic():
     b, _ = foreign_bundle(seed=3, hum=(50.0, 0.003))
     ra, rb = next(iter(a.runs.values())), next(iter(b.runs.values()))
     assert np.array_equal(ra.signals["CZ"], rb.signals["CZ"])
+
+
+def test_near_tie_lag_against_damping_is_reported_and_c_m_spans_both():
+    # a small lag (1.5 ms) under 4x the noise: its quadrature part in heave is a damping
+    # change to within the noise (R* absorbs its pitch part in the QUM); the data cannot
+    # decide, so the step lists the lag as an alternative and c_m spans both models
+    b, truth = foreign_bundle(seed=0, lag={"CZ": 0.0015}, level=4.0)
+    ident = identify(b, "qum")
+    (nt,) = [n for n in ident.report["near_ties"] if n["channel"] == "CZ"]
+    models = {r["model"]: r for r in nt["under_each"]}
+    assert "first_order_lag[CZ]" in models  # the truth, as a named alternative
+    step = next(s for s in ident.report["steps"] if f"{s['effect']}[" in nt["step"])
+    assert any(a["effect"] == "first_order_lag" for a in step["alternatives"]) or (
+        step["effect"] == "first_order_lag"
+    )
+    lo, hi = ident.report["final"]["ci95"]["CZ.added_mass/z.c_m"]
+    assert lo < truth["c_m"] < hi  # measured [1.627, 1.964]
+    for r in models.values():
+        assert lo <= r["value"] <= hi
+    _no_step_worsens_validation(ident)
