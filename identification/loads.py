@@ -435,9 +435,6 @@ class LoadChannel(ChannelProblem):
         vals = {}
         if t.effect == "coupling":
             vals["load_coupling.kappa"] = v["kappa"]
-        if t.effect == "offset":
-            rms = float(np.sqrt(fit.rss / max(fit.n, 1)))
-            vals["load_offset.ratio"] = max(abs(x) for x in v.values()) / max(rms, 1e-300)
         dbic = fit.bic - self._cur_bic if self._cur_bic is not None else -np.inf
         chk = priors.check(vals, dbic, DBIC_MAX)
         self.prior_checks[id(t)] = (t, chk)

@@ -19,7 +19,6 @@ Defaults (quantities that are not a fitted parameter are derived, stated in the 
     nonlinear_stiffness.ratio   0      0.5   0.5   -     nonlinear / linear part at max q
     coupling.kappa              -0.3   0.3   0.3   -     balance crosstalk
     offset.offset               -0.2   0.2   0.1   -     zero shift (coefficient units)
-    load_offset.ratio           0      20    10    -     largest shift / residual rms
     load_coupling.kappa         -10    10    5     -     regression on another load
 
 The nonlinear-stiffness prior used to be the hard cap "nonlinear part over half the linear
@@ -77,7 +76,6 @@ DEFAULTS: dict[str, Prior] = {
     # [est] balance crosstalk of a few tens of %
     "coupling.kappa": Prior(-0.3, 0.3, 0.3, "", "crosstalk (forced oscillation)"),
     "offset.offset": Prior(-0.2, 0.2, 0.1, "", "zero shift, coefficient units"),
-    "load_offset.ratio": Prior(0.0, 20.0, 10.0, "", "largest per-run shift / residual rms"),
     "load_coupling.kappa": Prior(-10.0, 10.0, 5.0, "", "regression on another load"),
 }
 

@@ -226,3 +226,67 @@ def test_near_tie_lag_against_damping_is_reported_and_c_m_spans_both():
     for r in models.values():
         assert lo <= r["value"] <= hi
     _no_step_worsens_validation(ident)
+
+
+# ----------------------------------------------------------------------------- load series
+
+
+def _foreign_loads(seed=0, line=(7.7, 0.004), drift=0.0):
+    """Load series not from synth.py: AR(2) load fluctuations (poles 0.9 +- 0.2j) at 400 Hz,
+    three 15.3 s runs, a line on CY with its own phase per run, optionally a CY drift."""
+    from pathlib import Path
+
+    from scipy import signal as sg
+
+    from aerohandling.measurements.bundle import FORMAT, Bundle, Run
+
+    rng = np.random.default_rng(seed)
+    fs, n = 400.0, 6120
+    t = np.arange(n) / fs
+    runs, meta = {}, {}
+    for k in range(3):
+        sig = {}
+        for c, rms in (("CY", 0.01), ("CMZ", 0.004)):
+            x = sg.lfilter([1.0], [1.0, -1.8, 0.85], rng.standard_normal(n + 800))[800:]
+            sig[c] = x * rms / np.std(x) + 0.05 * rms * rng.standard_normal(n)
+        if line is not None:
+            sig["CY"] = sig["CY"] + line[1] * np.sin(2 * np.pi * line[0] * t + rng.uniform(0, 6.3))
+        sig["CY"] = sig["CY"] + drift * (t - t.mean())
+        runs[f"r{k}"] = Run(f"r{k}", t.copy(), sig, {"U_mps": 35.0})
+        meta[f"r{k}"] = {"U_mps": 35.0}
+    sm = {"t": {"unit": "s"}, "CY": {"unit": "1", "role": "output"}}
+    sm["CMZ"] = {"unit": "1", "role": "output"}
+    body = {"L_m": 1.2, "A_m2": 0.17, "U_mps": 35.0}
+    side = {"format": FORMAT, "kind": "load_time_series", "description": "foreign loads",
+            "sample_rate_hz": fs, "signals": sm, "body": body, "runs": meta}  # fmt: skip
+    return Bundle(Path("fl.csv"), Path("fl.json"), "load_time_series", "foreign loads", fs, sm,
+                  body, {}, runs, side)  # fmt: skip
+
+
+def test_load_series_line_held_out_and_intervals():
+    ident = identify(_foreign_loads(), "spectral")
+    (s,) = [s for s in ident.report["steps"] if s["effect"] == "periodic_disturbance"]
+    assert s["channel"] == "CY"
+    lo, hi = s["ci95"]["f_hz"]
+    assert lo < 7.7 < hi
+    lo, hi = s["ci95"]["amplitude"]
+    assert lo < 0.004 < hi
+    v = ident.report["validation"]
+    assert "one-step" in v["measure"]
+    assert set(v["final"]["validation"]) == {"CY", "CMZ"}
+    for s in ident.report["steps"]:
+        assert s["validation_nrmse_after"] <= s["validation_nrmse_before"]
+    est = ident.session.est_session.data
+    assert sorted(est.val_runs) == [0, 1, 2]
+    assert all(est.runs[i].t.size + est.val_runs[i].t.size == 6120 for i in range(3))
+
+
+def test_load_series_drift_is_extrapolated_on_the_held_out_block():
+    b = _foreign_loads(seed=1, line=None, drift=0.002)
+    ident = identify(b, "spectral")
+    st = {(s["effect"], s["channel"]): s for s in ident.report["steps"]}
+    s = st[("drift", "CY")]
+    lo, hi = s["ci95"]["rate_per_s"]
+    assert lo < 0.002 < hi
+    # the held-out block continues the estimation part's line: the drift lowers its error
+    assert s["validation_nrmse_after"] < s["validation_nrmse_before"]
