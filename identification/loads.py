@@ -494,8 +494,13 @@ class LoadSession:
             times = [r.t for r in self.data.runs]
             return periodic_report(fit, ti), periodic_intervals(fit, ti, times)
         if t.effect == "offset":
-            o = np.array(list(vals.values()))
-            return {"max_abs_offset": float(np.max(np.abs(o)))}, {}
+            # the largest shift, with the interval of that run's shift (sign folded)
+            names = list(vals)
+            o = np.array([vals[n] for n in names])
+            j = int(np.argmax(np.abs(o)))
+            lo, hi = fit.ci95(ti, names[j])
+            ci = [lo, hi] if o[j] >= 0 else [-hi, -lo]
+            return {"max_abs_offset": float(abs(o[j]))}, {"max_abs_offset": ci}
         cis = {n: list(fit.ci95(ti, n)) for n in vals}
         if t.effect == "coloured_disturbance":
             d = self.data
