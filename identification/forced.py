@@ -1543,9 +1543,7 @@ def near_ties(res: LoopResult) -> list[dict]:
         rows = []
         for label, f in models:
             j = f.term_index("added_mass")
-            rows.append(
-                {"model": label, "value": f.value(j, name), "ci95": list(f.ci95(j, name))}
-            )
+            rows.append({"model": label, "value": f.value(j, name), "ci95": list(f.ci95(j, name))})
         out.append(
             {
                 "channel": st.term.channel,
