@@ -165,3 +165,63 @@ def foreign_bundle(
     )
     truth = {"c_m": P.c_m, "c_j": P.c_j, "dCZ_dzL": P.dCZ_dzL}
     return b, truth
+
+
+def coverage_table(names=("lag", "nl", "res", "hum", "null"), seeds=range(5)) -> None:
+    """Print, per case and seed, the named effects, whether a step worsened the held-out
+    error, and estimate / interval / truth of the main parameters (``python
+    tests/fo_foreign.py``; ~2 min on one core for 25 runs)."""
+    import time
+
+    from aerohandling.identification.api import identify
+
+    L = 1.044
+    K2 = 0.72 * 1.6 / (0.0075 / L)
+    cases = {
+        "lag": ({"lag": {"CZ": 0.004}}, "qum",
+                [("first_order_lag", "CZ", "tau_s", 0.004),
+                 ("final", "CZ.added_mass/z.c_m", None, 1.787)]),
+        "nl": ({"k2_heave": K2}, "fum", [("nonlinear_stiffness", "CZ", "k2", K2)]),
+        "res": ({"resonance": (22.0, 0.05)}, "fum",
+                [("sensor_resonance", c, p, v) for c in ("CZ", "CMY")
+                 for p, v in (("fn_hz", 22.0), ("zeta", 0.05))]),
+        "hum": ({"hum": (50.0, 0.003)}, "fum",
+                [("periodic_disturbance", "CZ", "f_hz", 50.0),
+                 ("periodic_disturbance", "CZ", "amplitude", 0.003)]),
+        "null": ({}, "fum", [("final", "CZ.added_mass/z.c_m", None, 1.787),
+                             ("final", "CMY.added_mass/theta.c_j", None, 0.608)]),
+    }  # fmt: skip
+    for name in names:
+        for seed in seeds:
+            kw, model, checks = cases[name]
+            b, _ = foreign_bundle(seed=seed, **kw)
+            t0 = time.perf_counter()
+            r = identify(b, model)
+            dt = time.perf_counter() - t0
+            steps = r.report["steps"]
+            named = [f"{s['effect']}[{s['channel']}/{s['target']}]" for s in steps]
+            worse = sum(s["validation_nrmse_after"] > s["validation_nrmse_before"] for s in steps)
+            out = []
+            for eff, ch, par, truth in checks:
+                if eff == "final":
+                    v = r.report["final"]["parameters"].get(ch)
+                    ci = r.report["final"]["ci95"].get(ch)
+                    label = ch
+                else:
+                    ss = [s for s in steps if s["effect"] == eff and s["channel"] == ch]
+                    label = f"{eff}/{ch}.{par}"
+                    if not ss:
+                        out.append(f"{label}: NOT NAMED")
+                        continue
+                    v, ci = ss[0]["parameters"][par], ss[0]["ci95"].get(par)
+                cov = ci is not None and ci[0] < truth < ci[1]
+                out.append(
+                    f"{label} = {v:.4g} [{ci[0]:.4g}, {ci[1]:.4g}] truth {truth:.4g} "
+                    + ("covers" if cov else "MISSES")
+                )
+            print(f"{name} seed {seed} ({dt:.1f} s): named {named}; steps worsening the "
+                  f"held-out error {worse}; " + "; ".join(out), flush=True)  # fmt: skip
+
+
+if __name__ == "__main__":
+    coverage_table()
