@@ -1539,11 +1539,21 @@ def near_ties(res: LoopResult) -> list[dict]:
         if ti is None:
             continue
         name = st.fit_after.terms[ti].params[0].name
-        models = [(st.term.label, st.fit_after)] + [(a.term.label, a.fit) for a in rivals]
+        models = [(st.term.label, st.fit_after, st.delta_bic, st.validation_after)] + [
+            (a.term.label, a.fit, a.delta_bic, a.validation_after) for a in rivals
+        ]
         rows = []
-        for label, f in models:
+        for label, f, dbic, val in models:
             j = f.term_index("added_mass")
-            rows.append({"model": label, "value": f.value(j, name), "ci95": list(f.ci95(j, name))})
+            rows.append(
+                {
+                    "model": label,
+                    "delta_bic": dbic,
+                    "validation_nrmse": val,
+                    "value": f.value(j, name),
+                    "ci95": list(f.ci95(j, name)),
+                }
+            )
         out.append(
             {
                 "channel": st.term.channel,

@@ -225,6 +225,7 @@ def test_near_tie_lag_against_damping_is_reported_and_c_m_spans_both():
     assert lo < truth["c_m"] < hi  # measured [1.627, 1.964]
     for r in models.values():
         assert lo <= r["value"] <= hi
+        assert r["delta_bic"] < -10 and r["validation_nrmse"] is not None
     _no_step_worsens_validation(ident)
 
 
