@@ -1052,18 +1052,23 @@ class ForcedChannel(ChannelProblem):
                     "dynamic stiffness change (needs at least two f*)"
                 )
         if t.effect == "nonlinear_stiffness":
+            # only where it matters: a candidate the BIC rejects anyway is not called
+            # unidentifiable (the report lists those separately)
+            if self._cur_bic is not None and not fit.bic - self._cur_bic < DBIC_MAX:
+                return True, ""
             return self._nonlinear_signature(fit, ti)
         return True, ""
 
     def _nonlinear_signature(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
         """A nonlinear stiffness k q^2 (q^3) on input q must show in the dynamic runs of its
-        own motion as what it is there: the oscillating part of q^2 (second harmonic, q^3:
-        first and third) of that motion. The full estimate also draws on the run means and,
+        own motion as what only it makes there: the second (q^2) or third (q^3) harmonic of
+        that motion. The full estimate also draws on the run means and,
         through the static adjustment, on the static fit (Cbar): another input's
         nonlinearity biases the static fit and every dynamic run's mean, and a q^2 column of
         the wrong input then explains that bias (a spurious pitch-input nonlinearity when the
         heave one is missing). The estimate from the oscillating part alone, with the
-        candidate's own residual, must be significant (|t| > 3) and of the same sign."""
+        candidate's own residual, must be significant (|t| > 3) and of the same sign (the
+        sign only where the harmonic estimate is significant)."""
         t = fit.terms[ti]
         inp = t.target.split(":")[0]
         motion = "heave" if inp == "z" else "pitch"
@@ -1076,7 +1081,12 @@ class ForcedChannel(ChannelProblem):
                 continue
             q = run.input_series[inp]
             c = q**2 if pname == "k2" else q**3
-            cols.append(c - c.mean())
+            # its distinctive harmonic: 2 w (q^2) or 3 w (q^3); the first harmonic of q^3
+            # and the mean of q^2 are what linear terms and offsets also make
+            kh = 2 if pname == "k2" else 3
+            w = kh * 2 * np.pi * run.f_hz * run.t
+            B = np.column_stack([np.cos(w), np.sin(w)])
+            cols.append(B @ lsq(B, c))
         cw = np.concatenate(fit.noise.whiten_all(cols))
         e = np.concatenate(fit.white) + k * cw
         cc = float(cw @ cw)
