@@ -19,6 +19,7 @@ effect adds a delay, lag or resonance). Static runs use the measured inputs.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -29,8 +30,11 @@ from aerohandling.aero_models.transient import TransientAeroModel, TransientAero
 from aerohandling.core.report import P_FLOOR
 from aerohandling.measurements.bundle import Bundle, BundleError
 
+from . import priors
 from .core import (
     ALPHA,
+    DBIC_MAX,
+    Z95,
     ChannelFit,
     ChannelProblem,
     Diagnosis,
@@ -53,6 +57,7 @@ from .effects import (
     narrow_line,
     noise_factors,
     periodic_column,
+    periodic_intervals,
     periodic_report,
     periodic_term,
     resonance_term,
@@ -74,6 +79,13 @@ from .stats import (
     wald_p,
 )
 
+#: fraction of every dynamic run held out at its end for the free-run validation [est]: the
+#: last block of each run (not whole runs), so every motion and every frequency keeps
+#: estimation data (every dynamic run is at a different frequency); static runs are not
+#: held out (they are the fixed static derivatives every model is built on). 20 % of a run
+#: of >= 4 cycles is >= 0.8 cycle: enough to see a phase or gain error, a drift's line
+#: continued, a line's phase carried on.
+HOLDOUT = 0.2
 K_IN = 3  # harmonics kept in the input representation and tested in the residual
 K_PURE = 6  # harmonics removed per run for the model-free noise estimate
 CHANNELS = ("CZ", "CMY")
@@ -92,6 +104,8 @@ class FORun:
     q: dict[str, np.ndarray]  # measured z/L and theta
     X: dict[str, np.ndarray] = field(default_factory=dict)  # input harmonics k=0..K_IN (complex)
     Y: dict[str, np.ndarray] = field(default_factory=dict)  # output harmonics k=1..K_IN
+    #: reference time of the drift column: the mean time of the estimation part (s)
+    t_ref: float | None = None
 
     @property
     def static(self) -> bool:
@@ -122,7 +136,7 @@ class FORun:
     def basis(self, K: int, trend: bool = True) -> np.ndarray:
         cols = [np.ones(self.n)]
         if trend:
-            cols.append(self.t - self.t.mean())
+            cols.append(self.t - (self.t.mean() if self.t_ref is None else self.t_ref))
         w = 2 * np.pi * self.f_hz
         if not self.static:
             for k in range(1, K + 1):
@@ -161,8 +175,11 @@ def harmonic_fit(run: FORun, x: np.ndarray, K: int) -> tuple[float, np.ndarray]:
 class ForcedOscillationData:
     """A validated forced-oscillation bundle prepared for identification."""
 
-    def __init__(self, bundle: Bundle):
+    def __init__(self, bundle: Bundle, holdout: float = HOLDOUT):
         self.bundle = bundle
+        self.holdout = holdout
+        #: the held-out end blocks of the dynamic runs, by index in ``runs`` (validation)
+        self.val_runs: dict[int, FORun] = {}
         body = bundle.body
         side = bundle.sidecar_path.name
         for key in ("L_m", "A_m2"):
@@ -194,10 +211,38 @@ class ForcedOscillationData:
                         f"{bundle.sidecar_path.name}: runs.{rid}.f_hz = {run.f_hz:g} Hz is too "
                         f"close to the Nyquist frequency {self.fs / 2:g} Hz"
                     )
+                # the input harmonics from the whole run (the inputs of the held-out block
+                # are measured: the model predicts the output from them)
                 for inp in INPUTS:
                     c0, Xk = harmonic_fit(run, q[inp], K_IN)
                     run.X[inp] = np.r_[c0, Xk]
-                for c, v in y.items():
+                full_Y = {c: harmonic_fit(run, v, K_IN)[1] for c, v in y.items()}
+                m_est = run.n - int(round(holdout * run.n))
+                if holdout > 0 and m_est * run.f_hz / self.fs >= 1.5 and m_est < run.n:
+                    val = FORun(
+                        rid,
+                        run.motion,
+                        run.f_hz,
+                        U,
+                        r.t[m_est:],
+                        {c: v[m_est:] for c, v in y.items()},
+                        {k: v[m_est:] for k, v in q.items()},
+                        dict(run.X),
+                        full_Y,
+                    )
+                    run = FORun(
+                        rid,
+                        run.motion,
+                        run.f_hz,
+                        U,
+                        r.t[:m_est],
+                        {c: v[:m_est] for c, v in y.items()},
+                        {k: v[:m_est] for k, v in q.items()},
+                        dict(run.X),
+                    )
+                    run.t_ref = val.t_ref = float(run.t.mean())
+                    self.val_runs[len(self.runs)] = val
+                for c, v in run.y.items():
                     run.Y[c] = harmonic_fit(run, v, K_IN)[1]
             self.runs.append(run)
         self.static_runs = [r for r in self.runs if r.static]
@@ -282,6 +327,19 @@ class ForcedOscillationData:
             c_j=c_j,
         )
 
+    def validation_data(self) -> ForcedOscillationData | None:
+        """A view of this data with every dynamic run replaced by its held-out block (the
+        static runs and static fits are the same objects): the model's design on it is the
+        free-run prediction of the held-out blocks. None if nothing is held out."""
+        if not self.val_runs:
+            return None
+        v = copy.copy(self)
+        v.runs = [self.val_runs.get(i, r) for i, r in enumerate(self.runs)]
+        v.dynamic_runs = [r for r in v.runs if not r.static]
+        v.val_runs = {}
+        v.val_runs_index = tuple(sorted(self.val_runs))
+        return v
+
     @cached_property
     def f_max(self) -> float:
         return max(r.f_hz for r in self.dynamic_runs)
@@ -319,7 +377,13 @@ COL = {"z": 0, "theta": 1}
 class ForcedChannel(ChannelProblem):
     """One output (CZ or CMY) of a forced-oscillation bundle under the QUM or the FUM."""
 
-    def __init__(self, data: ForcedOscillationData, channel: str, base: str):
+    def __init__(
+        self,
+        data: ForcedOscillationData,
+        channel: str,
+        base: str,
+        val_data: ForcedOscillationData | None = None,
+    ):
         if base not in ("qum", "fum"):
             raise ValueError(f"forced-oscillation model must be 'qum' or 'fum', got {base!r}")
         self.data = data
@@ -344,10 +408,47 @@ class ForcedChannel(ChannelProblem):
         self._basis_cache: dict = {}
         sd = data.static_design
         self._sd_pinv = projector(sd)
+        self.val_data = val_data
+        self._val: ForcedChannel | None = None
+        self._cur_bic: float | None = None  # BIC of the model the candidates are tried on
+        #: prior checks of the judged candidates, by id of the candidate term
+        self.prior_checks: dict[int, tuple[Term, priors.PriorCheck]] = {}
+        self._hyp: dict[int, tuple[ChannelFit, dict | None]] = {}  # lag_hypothesis by fit
+        self._design_memo: dict = {}
 
     # -- ChannelProblem -------------------------------------------------------------------
     def observations(self) -> list[np.ndarray]:
         return self._y
+
+    def validation_prediction(self, fit: ChannelFit) -> list[np.ndarray] | None:
+        """Free-run prediction of the held-out blocks (one array per run; the static runs'
+        entries are their fit): the fitted model synthesised from the measured inputs of
+        each held-out block; None if nothing is held out."""
+        if self.val_data is None:
+            return None
+        if self._val is None:
+            self._val = ForcedChannel(self.val_data, self.channel, self.base)
+        nl = {}
+        nlin = 0
+        for j, (i, name) in enumerate(fit.names):
+            prm = next(p for p in fit.terms[i].params if p.name == name)
+            if prm.linear:
+                nlin = j + 1
+            else:
+                nl[(i, name)] = float(fit.theta[j])
+        y0, X = self._val.design(fit.terms, nl, None)
+        beta = fit.theta[:nlin]
+        return [a + (b @ beta if beta.size else 0.0) for a, b in zip(y0, X, strict=True)]
+
+    def validation_error(self, fit: ChannelFit) -> float | None:
+        """NRMSE of the free-run prediction over the held-out blocks of the dynamic runs
+        (:data:`HOLDOUT`, the end of every dynamic run)."""
+        pred = self.validation_prediction(fit)
+        if pred is None:
+            return None
+        idx = list(self.val_data.val_runs_index)
+        yv = self._val.observations()
+        return nrmse([yv[i] for i in idx], [pred[i] for i in idx])
 
     def fixed(self) -> tuple[np.ndarray, np.ndarray]:
         return self._fx, self._fcov
@@ -393,6 +494,20 @@ class ForcedChannel(ChannelProblem):
         return self._g_cache[key]
 
     def design(self, terms, nl, fixed):
+        # the noise-only parameters (a resonance's floor ratio) do not change the design:
+        # a small memo spares the trial points and Jacobian columns that only move them
+        fkey = b"" if fixed is None else fixed.tobytes()
+        key = (tuple(terms), fkey, tuple(sorted((k, v) for k, v in nl.items() if k[1] != "ratio")))
+        memo = self._design_memo
+        if key in memo:
+            return memo[key]
+        out = self._design(terms, nl, fixed)
+        if len(memo) > 6:
+            memo.pop(next(iter(memo)))
+        memo[key] = out
+        return out
+
+    def _design(self, terms, nl, fixed):
         d = self.data
         fixed = self._fx if fixed is None else fixed
         fkey = fixed.tobytes()
@@ -485,7 +600,7 @@ class ForcedChannel(ChannelProblem):
         """Design column built in the time domain (not passed through the chain)."""
         eff = t.effect
         if eff == "drift":
-            return drift_column(run.t)
+            return drift_column(run.t, run.t_ref)
         if eff == "nonlinear_stiffness":
             q = run.input_series[t.target.split(":")[0]]
             return q**2 if pname == "k2" else q**3
@@ -679,6 +794,15 @@ class ForcedChannel(ChannelProblem):
             tests.append(
                 (pk.p_value, Finding("spectral", ch, desc, pk.p_value, pk.f_hz, None, extra))
             )
+        hyp = self.lag_hypothesis(fit)
+        if hyp is not None and hyp["delta_bic"] < DBIC_MAX:
+            desc = (
+                "whole-hypothesis check: the added mass together with a first-order lag of the "
+                f"measurement chain lowers the BIC by {-hyp['delta_bic']:.1f} (tau "
+                f"{1e3 * hyp['tau_s']:.2g} ms): the residual tests alone cannot see a lag "
+                "that the added mass has partly absorbed"
+            )
+            tests.append((hyp["p"], Finding("forcing", ch, desc, hyp["p"])))
         adj = holm([p for p, _ in tests])
         findings = [
             replace(f, p_value=float(q)) for (p, f), q in zip(tests, adj, strict=True) if q < ALPHA
@@ -701,9 +825,92 @@ class ForcedChannel(ChannelProblem):
         }
         return Diagnosis(ch, findings, summary, arrays)
 
+    def lag_hypothesis(self, fit: ChannelFit) -> dict | None:
+        """Whole-hypothesis comparison of 'added mass' against 'added mass and a first-order
+        lag' (the lag's in-phase part on the damping term, -G1 w^2 tau L/U, is an s^2 term in
+        heave, so an added mass fitted alone absorbs it and comes out low with a tight
+        interval; its quadrature part, w tau x the whole response, is left in heave AND pitch
+        runs). For a fit holding an added mass and no measurement-chain term: the joint fit's
+        dBIC, tau, its likelihood-ratio p and the added mass's interval in the joint fit (so
+        an undecided comparison can widen the reported interval). Cached per fit."""
+        key = id(fit)
+        if key in self._hyp:
+            return self._hyp[key][1]
+        have = {t.effect for t in fit.terms}
+        out = None
+        ti_am = fit.term_index("added_mass")
+        if (
+            ti_am is not None
+            and not have & set(CHAIN)
+            and any(r.static is False for r in self.data.runs)
+        ):
+            out = self._lag_score(fit, ti_am)
+        self._hyp[key] = (fit, out)
+        return out
+
+    def _lag_score(self, fit: ChannelFit, ti_am: int) -> dict | None:
+        """Score (Lagrange-multiplier) form of the joint fit: the lag enters at tau = 0 as
+        the column d(prediction)/d tau = -s x the whole chain-passing response; regressed
+        jointly with the fit's linear columns on the whitened residual, it gives the RSS
+        drop (-> dBIC and a likelihood-ratio p), tau and the added mass's shift and variance
+        inflation, from one linear least squares instead of a nonlinear fit."""
+        from scipy import stats as _st
+
+        nl, lin = {}, []
+        for j, (i, n) in enumerate(fit.names):
+            prm = next(p for p in fit.terms[i].params if p.name == n)
+            if prm.linear:
+                lin.append(j)
+            else:
+                nl[(i, n)] = float(fit.theta[j])
+        beta = fit.theta[lin]
+        h = 1e-5  # s
+        lag = Term("first_order_lag", self.channel, "", (Param("tau_s", h, linear=False),))
+        terms = fit.terms + (lag,)
+        nl_h = dict(nl)
+        nl_h[(len(terms) - 1, "tau_s")] = h
+        y0h, Xh = self.design(terms, nl_h, None)
+        col = [
+            (a + (b @ beta if beta.size else 0.0) - p) / h
+            for a, b, p in zip(y0h, Xh, fit.prediction, strict=True)
+        ]
+        _, X = self.design(fit.terms, nl, None)
+        nz = fit.noise
+        cw = np.concatenate(nz.whiten_all(col))
+        Xw = np.vstack(nz.whiten_all(X)) if beta.size else np.zeros((cw.size, 0))
+        r = np.concatenate(fit.white)
+        A = np.column_stack([Xw, cw])
+        G = gram_pinv(A)
+        coef = G @ (A.T @ r)
+        rss1 = float(np.sum((r - A @ coef) ** 2))
+        rss0 = float(r @ r)
+        n_all = int(sum(a.size for a in fit.residual))
+        dbic = n_all * float(np.log(max(rss1, 1e-300) / max(rss0, 1e-300))) + float(np.log(n_all))
+        name = fit.terms[ti_am].params[0].name
+        j_am = fit.names.index((ti_am, name))
+        k_am = lin.index(j_am) if j_am in lin else None
+        if k_am is None:
+            return None
+        G0 = gram_pinv(Xw)
+        infl = float(np.sqrt(max(G[k_am, k_am], 0.0) / max(G0[k_am, k_am], 1e-300)))
+        v_joint = float(fit.theta[j_am] + coef[k_am])
+        half = Z95 * fit.std(ti_am, name) * infl
+        lr = max(fit.n * float(np.log(rss0 / max(rss1, 1e-300))), 0.0)
+        return {
+            "delta_bic": dbic,
+            "tau_s": float(coef[-1]),
+            "p": float(_st.chi2.sf(lr, 1)),
+            "param": name,
+            "joint_value": v_joint,
+            "joint_ci95": [v_joint - half, v_joint + half],
+            "alone_value": float(fit.theta[j_am]),
+            "alone_ci95": list(fit.ci95(ti_am, name)),
+        }
+
     # -- candidates -----------------------------------------------------------------------
     def candidates(self, fit: ChannelFit, diag: Diagnosis) -> list[Term]:
         """Terms of every registry effect the diagnosis calls for, not yet in the model."""
+        self._cur_bic = fit.bic  # the model the candidates are judged against (priors)
         have = {(t.effect, t.target) for t in fit.terms}
         out: list[Term] = []
         for spec in effects_for("forced_oscillation", diag.families()):
@@ -760,9 +967,17 @@ class ForcedChannel(ChannelProblem):
             grid = tuple(dict.fromkeys(round(f, 2) for f in hints)) or tuple(
                 f for f in (20.0, 40.0, 80.0, 150.0) if fn_lo < f < fn_hi
             )
-            # a balance / mount mode: above the forcing, damping up to 0.7
+            # a balance / mount mode: above the forcing, damping up to 0.7. Where the mode
+            # shows as a peak of the residual PSD in the band (it rings with the turbulence),
+            # the noise around it decides fn and zeta, and the noise factor gets its floor
+            # (noise added after the balance; see resonance_term)
+            floor = any(fn_lo < f < fn_hi for f in peak_f)
             return (
-                [resonance_term(ch, grid[:3], (fn_lo, fn_hi), (0.005, 0.7), (0.03, 0.12))]
+                [
+                    resonance_term(
+                        ch, grid[:3], (fn_lo, fn_hi), (0.005, 0.7), (0.03, 0.12), floor=floor
+                    )
+                ]
                 if grid
                 else []
             )
@@ -836,32 +1051,93 @@ class ForcedChannel(ChannelProblem):
                     f"an s^2 term from {len(fst)} {motion} frequency cannot be told from a "
                     "dynamic stiffness change (needs at least two f*)"
                 )
+        if t.effect == "nonlinear_stiffness":
+            # only where it matters: a candidate the BIC rejects anyway is not called
+            # unidentifiable (the report lists those separately)
+            if self._cur_bic is not None and not fit.bic - self._cur_bic < DBIC_MAX:
+                return True, ""
+            return self._nonlinear_signature(fit, ti)
         return True, ""
 
-    def plausible(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
+    def _nonlinear_signature(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
+        """A nonlinear stiffness k q^2 (q^3) on input q must show in the dynamic runs of its
+        own motion as what only it makes there: the second (q^2) or third (q^3) harmonic of
+        that motion. The full estimate also draws on the run means and,
+        through the static adjustment, on the static fit (Cbar): another input's
+        nonlinearity biases the static fit and every dynamic run's mean, and a q^2 column of
+        the wrong input then explains that bias (a spurious pitch-input nonlinearity when the
+        heave one is missing). The estimate from the oscillating part alone, with the
+        candidate's own residual, must be significant (|t| > 3) and of the same sign (the
+        sign only where the harmonic estimate is significant)."""
+        t = fit.terms[ti]
+        inp = t.target.split(":")[0]
+        motion = "heave" if inp == "z" else "pitch"
+        pname = t.params[0].name
+        k = fit.value(ti, pname)
+        cols = []
+        for run in self.data.runs:
+            if run.static or run.motion != motion:
+                cols.append(np.zeros(run.n))
+                continue
+            q = run.input_series[inp]
+            c = q**2 if pname == "k2" else q**3
+            # its distinctive harmonic: 2 w (q^2) or 3 w (q^3); the first harmonic of q^3
+            # and the mean of q^2 are what linear terms and offsets also make
+            kh = 2 if pname == "k2" else 3
+            w = kh * 2 * np.pi * run.f_hz * run.t
+            B = np.column_stack([np.cos(w), np.sin(w)])
+            cols.append(B @ lsq(B, c))
+        cw = np.concatenate(fit.noise.whiten_all(cols))
+        e = np.concatenate(fit.white) + k * cw
+        cc = float(cw @ cw)
+        if cc <= 0:
+            return False, f"no oscillating {pname} part in the {motion} runs"
+        kh = float(cw @ e) / cc
+        se = float(np.sqrt(fit.rss / max(fit.n, 1) / cc))
+        if not (abs(kh) > 3 * se and np.sign(kh) == np.sign(k)):
+            return False, (
+                f"its harmonic signature in the {motion} runs is not significant or of the other "
+                f"sign ({pname} from it {kh:.3g} +- {se:.2g}, full estimate {k:.3g}): the "
+                "estimate rests on run means / the static fit (a bias another input's "
+                "nonlinearity leaves there)"
+            )
+        return True, ""
+
+    def prior_values(self, fit: ChannelFit, ti: int) -> dict[str, float]:
+        """The quantities of term ``ti`` that carry a prior (:mod:`.priors`), by key."""
         t = fit.terms[ti]
         v = fit.term_values(ti)
         d = self.data
         g0 = d.static[self.channel][0][1:]
-        if t.effect == "added_mass":
-            val = next(iter(v.values()))
-            if not 0 < val < 10:
-                return False, f"added-mass coefficient {val:.3g} outside (0, 10)"
-        elif t.effect == "aero_stiffness":
-            ref = abs(g0[COL[t.target]])
-            if abs(v["dG0"]) > max(0.5 * ref, 0.05):
-                return (
-                    False,
-                    f"dynamic stiffness change {v['dG0']:.3g} over half the static {ref:.3g}",
-                )
-        elif t.effect == "aero_damping":
-            if abs(v["dG1"]) > 5:
-                return False, f"damping change {v['dG1']:.3g} beyond 5"
-        elif t.effect in ("time_delay", "first_order_lag"):
-            tau = v["tau_s"]
-            if not 0 < tau < 0.05:
-                return False, f"tau {tau:.3g} s outside (0, 50 ms)"
-        elif t.effect == "sensor_resonance":
+        e = t.effect
+        if e == "added_mass":
+            return {f"added_mass.{k}": x for k, x in v.items()}
+        if e == "aero_stiffness":
+            ref = max(abs(g0[COL[t.target]]), 0.1)
+            return {"aero_stiffness.rel_dG0": v["dG0"] / ref}
+        if e == "nonlinear_stiffness":
+            inp = t.target.split(":")[0]
+            qmax = max(float(np.max(np.abs(r.q[inp]))) for r in d.runs)
+            lin = max(abs(g0[COL[inp]]) * qmax, 1e-12)
+            nlv = abs(v.get("k2", 0.0)) * qmax**2 + abs(v.get("k3", 0.0)) * qmax**3
+            return {"nonlinear_stiffness.ratio": nlv / lin}
+        if e in ("aero_damping", "time_delay", "first_order_lag", "coupling", "offset"):
+            return {f"{e}.{k}": x for k, x in v.items()}
+        return {}
+
+    def candidates_prior_check(self, fit: ChannelFit, ti: int) -> priors.PriorCheck:
+        dbic = fit.bic - self._cur_bic if self._cur_bic is not None else -np.inf
+        return priors.check(self.prior_values(fit, ti), dbic, DBIC_MAX)
+
+    def plausible(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
+        """Checks of shape (a resonance bounded below Nyquist and distinctly resonant, a band
+        wider than the records resolve, a line's joint Wald test) and the stated priors on
+        size (:mod:`.priors`; no hard caps): outside its prior a candidate needs the prior's
+        penalty more BIC evidence."""
+        t = fit.terms[ti]
+        v = fit.term_values(ti)
+        d = self.data
+        if t.effect == "sensor_resonance":
             lo, hi = fit.ci95(ti, "fn_hz")
             if not hi < 0.5 * self.fs:
                 return False, "resonance frequency not bounded below Nyquist"
@@ -878,28 +1154,20 @@ class ForcedChannel(ChannelProblem):
                     f"band {width:.2g} Hz wide, narrower than the records resolve ({res:.2g} Hz): "
                     "a line (periodic_disturbance), not a band"
                 )
-        elif t.effect == "nonlinear_stiffness":
-            inp = t.target.split(":")[0]
-            qmax = max(float(np.max(np.abs(r.q[inp]))) for r in d.runs)
-            lin = abs(g0[COL[inp]]) * qmax
-            nlv = abs(v.get("k2", 0.0)) * qmax**2 + abs(v.get("k3", 0.0)) * qmax**3
-            if nlv > 0.5 * lin:
-                return False, "nonlinear part over half the linear one at the largest amplitude"
-        elif t.effect == "coupling":
-            if abs(v["kappa"]) > 0.3:
-                return False, f"crosstalk {v['kappa']:.3g} beyond 0.3"
-        elif t.effect == "offset":
-            if abs(v["offset"]) > 0.2:
-                return False, "offset beyond 0.2"
         elif t.effect == "periodic_disturbance":
             p = joint_wald_p(fit, ti)
             if not p < ALPHA:
                 return False, f"joint Wald p = {p:.3g} of the amplitudes"
+        chk = self.candidates_prior_check(fit, ti)
+        self.prior_checks[id(t)] = (t, chk)
+        if not chk.passes:
+            return False, chk.reason()
         return True, ""
 
 
 def make_problems(data: ForcedOscillationData, base: str) -> list[ForcedChannel]:
-    return [ForcedChannel(data, c, base) for c in CHANNELS]
+    val = data.validation_data()
+    return [ForcedChannel(data, c, base, val) for c in CHANNELS]
 
 
 # ----------------------------------------------------------------------------- session
@@ -944,10 +1212,36 @@ class ForcedSession:
         self.channels = [p.channel for p in self.problems]
 
     def run_loop(self, max_steps: int, log: Log = None) -> LoopResult:
-        """The loop over CZ and CMY together (the best candidate of either is applied)."""
-        return close_loop(self.problems, max_steps=max_steps, log=log)
+        """The loop over CZ and CMY together (the best candidate of either is applied) on
+        the estimation part, each candidate judged on the held-out blocks too; then every
+        model of the loop refitted on all the data (:func:`refit_result`): the held-out
+        blocks judged the structure, every sample informs its parameters. The loop's own
+        session and result stay as ``est_session`` / ``est_result`` (validation section)."""
+        res = close_loop(self.problems, max_steps=max_steps, log=log)
+        self.near_ties = near_ties(res)
+        if not self.data.val_runs:
+            return res
+        self.est_session = copy.copy(self)
+        self.est_result = res
+        self.data = ForcedOscillationData(self.bundle, holdout=0.0)
+        self.problems = [ForcedChannel(self.data, c, self.model) for c in CHANNELS]
+        out = refit_result(res, self.problems)
+        self._final_ids = {id(f) for f in out.final.values()}
+        return out
 
     # -- error measures -------------------------------------------------------------------
+    validation_measure = (
+        "NRMSE of the free-run prediction (the model synthesised from the measured inputs) on "
+        "the held-out blocks, which no fit saw"
+    )
+
+    def held_out_text(self) -> str:
+        n = len(self.data.val_runs)
+        return (
+            f"the last {100 * self.data.holdout:g} % of each of {n} dynamic runs (every "
+            "motion and frequency keeps its first part for estimation); static runs not held out"
+        )
+
     def nrmse(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
         """NRMSE per channel over all dynamic runs (the static runs are the static fit)."""
         idx = motion_runs(self.data)
@@ -993,8 +1287,36 @@ class ForcedSession:
         t = fit.terms[ti]
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
-            return periodic_report(fit, ti), {}
-        return vals, {n: list(fit.ci95(ti, n)) for n in vals}
+            times = [r.t for r in self.data.runs]
+            return periodic_report(fit, ti), periodic_intervals(fit, ti, times)
+        cis = {n: list(fit.ci95(ti, n)) for n in vals}
+        if t.effect == "added_mass" and id(fit) in getattr(self, "_final_ids", ()):
+            # near-tie alternatives of a step on this channel: the final interval spans the
+            # added mass each alternative model gave (near_ties)
+            for nt in getattr(self, "near_ties", []):
+                if nt["channel"] == t.channel and nt["param"] in cis:
+                    n = nt["param"]
+                    lo, hi = nt["span_ci95"]
+                    cis[n] = [min(cis[n][0], lo), max(cis[n][1], hi)]
+        if t.effect == "added_mass":
+            # an undecided whole-hypothesis comparison (the lag lowers the BIC, but by less
+            # than the acceptance margin): the interval covers both hypotheses' values
+            pools = [self.problems] + [getattr(self, "est_session", self).problems]
+            p = next(
+                (
+                    q
+                    for ps in pools
+                    for q in ps
+                    if q.channel == t.channel
+                    and [a.size for a in q.observations()] == [a.size for a in fit.residual]
+                ),
+                None,
+            )
+            h = p.lag_hypothesis(fit) if p is not None else None
+            if h is not None and DBIC_MAX <= h["delta_bic"] < 0:
+                n = h["param"]
+                cis[n] = [min(cis[n][0], h["joint_ci95"][0]), max(cis[n][1], h["joint_ci95"][1])]
+        return vals, cis
 
     # -- evidence -------------------------------------------------------------------------
     def residual_shape(self, diag: Diagnosis, motion: str) -> str:
@@ -1170,8 +1492,172 @@ class ForcedSession:
     def figures(self, result: LoopResult) -> list[Figure]:
         return _fig_forced(self, result)
 
+    def validation_nrmse(self, fits: Mapping[str, ChannelFit]) -> dict[str, float | None]:
+        """Held-out free-run NRMSE per channel (None: nothing held out)."""
+        return {p.channel: p.validation_error(fits[p.channel]) for p in self.problems}
+
     def extra_sections(self, result: LoopResult) -> dict:
-        return {}
+        est = getattr(self, "est_session", self)
+        res = getattr(self, "est_result", result)
+        return {
+            "validation": validation_section(est, res),
+            "priors": prior_section(est.problems, res),
+            "hypotheses": self.hypotheses(result),
+            "near_ties": getattr(self, "near_ties", []),
+        }
+
+    def hypotheses(self, result: LoopResult) -> list[dict]:
+        """Whole-hypothesis comparison per channel of the final model holding an added mass
+        and no measurement-chain term: added mass alone against added mass + first-order
+        lag (:meth:`ForcedChannel.lag_hypothesis`), with the verdict: 'lag' (the joint
+        hypothesis wins by more than the acceptance margin: the loop then tries the lag),
+        'near-tie' (it lowers the BIC by less: the reported interval of the added mass spans
+        both) or 'added mass' (the lag adds nothing)."""
+        out = []
+        for p in self.problems:
+            f = result.final[p.channel]
+            h = p.lag_hypothesis(f)
+            if h is None:
+                continue
+            d = h["delta_bic"]
+            verdict = "lag" if d < DBIC_MAX else ("near-tie" if d < 0 else "added mass")
+            out.append({"channel": p.channel, "verdict": verdict, **h})
+        return out
+
+
+def near_ties(res: LoopResult) -> list[dict]:
+    """For every step with near-tie alternatives (accepted rivals of the same round and
+    channel within ``AMBIGUOUS`` BIC units): the added-mass parameter under the chosen model
+    and under each alternative, and the span of their 95 % intervals (what the data cannot
+    decide between, the reported final interval includes)."""
+    out = []
+    for st in res.steps:
+        if not st.alternatives:
+            continue
+        rnd = next((a.round for a in res.attempts if a.term is st.term), None)
+        alts = {(e, t) for e, t, _ in st.alternatives}
+        rivals = [
+            a
+            for a in res.attempts
+            if a.round == rnd
+            and a.accepted
+            and a.fit is not None
+            and a.term.channel == st.term.channel
+            and (a.term.effect, a.term.target) in alts
+        ]
+        ti = st.fit_after.term_index("added_mass")
+        if ti is None:
+            continue
+        name = st.fit_after.terms[ti].params[0].name
+        models = [(st.term.label, st.fit_after, st.delta_bic, st.validation_after)] + [
+            (a.term.label, a.fit, a.delta_bic, a.validation_after) for a in rivals
+        ]
+        rows = []
+        for label, f, dbic, val in models:
+            j = f.term_index("added_mass")
+            rows.append(
+                {
+                    "model": label,
+                    "delta_bic": dbic,
+                    "validation_nrmse": val,
+                    "value": f.value(j, name),
+                    "ci95": list(f.ci95(j, name)),
+                }
+            )
+        out.append(
+            {
+                "channel": st.term.channel,
+                "step": st.term.label,
+                "alternatives": [a.term.label for a in rivals],
+                "param": name,
+                "under_each": rows,
+                "span_ci95": [min(r["ci95"][0] for r in rows), max(r["ci95"][1] for r in rows)],
+            }
+        )
+    return out
+
+
+def refit_result(res: LoopResult, problems: Sequence[ChannelProblem]) -> LoopResult:
+    """``res`` with every fit (base, after each step, final) refitted with the same
+    structure on ``problems`` (the same channels on all the data), started from the loop's
+    values; the diagnoses (residual tests) stay the loop's, on the estimation part (a
+    rediagnosis on all data would cost 0.6 s of the example's 10 s budget and test the same
+    structure); steps keep their dBIC, alternatives and validation errors from the loop; the
+    attempts are the loop's."""
+    from .core import fit_channel
+
+    by_ch = {p.channel: p for p in problems}
+    fits: dict[int, ChannelFit] = {}
+
+    def refit(f: ChannelFit) -> ChannelFit:
+        if id(f) not in fits:
+            start = {(i, n): f.theta[j] for j, (i, n) in enumerate(f.names)}
+            fits[id(f)] = fit_channel(by_ch[f.channel], f.terms, start=start)
+        return fits[id(f)]
+
+    steps = []
+    for st in res.steps:
+        fa = refit(st.fit_after)
+        ti = len(fa.terms) - 1
+        vals = fa.term_values(ti)
+        steps.append(
+            replace(
+                st,
+                fit_before=refit(st.fit_before),
+                fit_after=fa,
+                params=vals,
+                ci95={n: fa.ci95(ti, n) for n in vals},
+            )
+        )
+    return LoopResult(
+        {c: refit(f) for c, f in res.base.items()},
+        dict(res.base_diag),
+        {c: refit(f) for c, f in res.final.items()},
+        dict(res.final_diag),
+        steps,
+        res.attempts,
+    )
+
+
+def validation_section(session, result: LoopResult) -> dict:
+    """Estimation and held-out (validation) NRMSE of the baseline, after every step and of
+    the final model, on every channel, and what is held out."""
+    fits = dict(result.base)
+    rows = [{"stage": "baseline", **_nrmse_pair(session, fits)}]
+    for s in result.steps:
+        fits = dict(fits)
+        fits[s.term.channel] = s.fit_after
+        rows.append({"stage": f"+{s.term.label}", **_nrmse_pair(session, fits)})
+    return {
+        "held_out": session.held_out_text(),
+        "measure": session.validation_measure,
+        "stages": rows,
+        "final": _nrmse_pair(session, result.final),
+    }
+
+
+def _nrmse_pair(session, fits) -> dict:
+    return {"estimation": session.nrmse(fits), "validation": session.validation_nrmse(fits)}
+
+
+def prior_section(problems, result: LoopResult) -> list[dict]:
+    """Per judged candidate: its priors, their penalties and whether a prior decided."""
+    out = []
+    for a in result.attempts:
+        for p in problems:
+            hit = getattr(p, "prior_checks", {}).get(id(a.term))
+            if hit is not None and hit[0] is a.term:
+                out.append(
+                    {
+                        "round": a.round,
+                        "effect": a.term.effect,
+                        "channel": a.term.channel,
+                        "target": a.term.target,
+                        "accepted": a.accepted,
+                        **hit[1].as_dict(),
+                    }
+                )
+    return out
 
 
 def _runs_for_figures(data: ForcedOscillationData, motion: str, n: int = 3) -> list[int]:
