@@ -19,6 +19,9 @@ from typing import Any
 from aerohandling.core.files import atomic_write_text
 
 RESULTS = Path(__file__).resolve().parent / "results" / "performance.json"
+#: the identification benchmark's figures (detection per data kind, CLI wall times):
+#: ``record(section, figures, path=IDENTIFICATION)``; rendered like the performance tables
+IDENTIFICATION = RESULTS.parent / "identification.json"
 
 
 def _commit() -> str | None:

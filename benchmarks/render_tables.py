@@ -28,6 +28,12 @@ Section layouts (the keys each benchmark records; a missing key renders as "-"):
 - ``campaign`` (bench_campaign.py): evaluate_s_ / process_s_ batched_warm, per_run_warm,
   batched_cold; speedup_batched_vs_per_run, kernel_warmup_s_cold, runs, workers.
 - ``plant``, ``threading``, ``compile`` (bench_plant.py): see that script.
+- ``ident_*`` tables come from ``benchmarks/results/identification.json``
+  (bench_identification.py): ``ident_independent_KIND`` (section ``independent``:
+  ``kinds`` {KIND: :func:`aerohandling.identification.bench_independent.summarize`}),
+  ``ident_synth_KIND`` (section ``synth``: ``kinds`` {KIND: rows of
+  :func:`aerohandling.identification.bench.summarize`}), ``ident_cli`` (section ``cli``:
+  ``commands`` {command: median wall s}, ``repeats``).
 Every section carries ``context`` (date, load average at start and end, commit).
 """
 
@@ -46,6 +52,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 RESULTS = HERE / "results" / "performance.json"
 VERDICTS = HERE / "results" / "verdicts.json"
+IDENTIFICATION = HERE / "results" / "identification.json"
 
 MARKER = re.compile(r"<!-- perf:([A-Za-z0-9_.]+) -->(.*?)<!-- /perf:\1 -->", re.DOTALL)
 OPENING = re.compile(r"<!-- (/?)perf:([A-Za-z0-9_.]+) -->")
@@ -59,7 +66,11 @@ SOURCES = {  # section: the benchmark that records it
     "threading": "bench_plant.py",
     "compile": "bench_plant.py",
     "verdicts": "bench_verdicts.py",
+    "independent": "bench_identification.py --independent",
+    "synth": "bench_identification.py",
+    "cli": "bench_identification.py --independent",
 }
+IDENT_KINDS = ("vehicle_test", "forced_oscillation", "load_time_series")
 
 
 class RenderError(ValueError):
@@ -119,7 +130,11 @@ def _caption(name: str, sec: dict) -> str:
     bits.append(f"load average {_load(ctx)}")
     if ctx.get("commit"):
         bits.append(f"commit {ctx['commit']}")
-    same_run = "" if name == "compile" else "; peers and references in the same run"
+    same_run = (
+        ""
+        if name in ("compile", "independent", "synth", "cli")
+        else "; peers and references in the same run"
+    )
     return "Measured by " + ", ".join(bits) + same_run + "."
 
 
@@ -314,6 +329,57 @@ def _scale(v: Any) -> float | None:
     return None if v is None else float(v) / 1e6
 
 
+def _ident_independent(kind: str) -> Callable[[dict], str]:
+    def table(sec: dict) -> str:
+        from aerohandling.identification.bench_independent import format_confusion, format_kind
+
+        summ = _get(sec, "kinds", kind)
+        if not isinstance(summ, dict):
+            raise KeyError(kind)
+        nl, va, sm = summ["nulls"], summ["validation"], summ["seconds_median"]
+        d = sec.get("design") or {}
+        size = "quick (reduced)" if d.get("quick") else "full"
+        ub = f"{nl['upper95']:.1%}" if nl.get("upper95") is not None else "-"
+        tail = (
+            f"{summ['trials']} trials ({size} design), {d.get('workers', '-')} workers. "
+            f"False positives: {nl['false_positives']} of {nl['n']} nulls add an effect "
+            f"(one-sided 95 % Clopper-Pearson upper bound {ub}). Accepted steps: "
+            f"{va['accepted_steps']}, with a held-out value {va['held_out']}, worse on the "
+            f"held-out free run {va['worse']}, not held out {va['not_held_out']}. Median wall "
+            f"time per trial: identify {num(sm.get('identify'))} s, generate "
+            f"{num(sm.get('generate'))} s."
+        )
+        return format_kind(summ) + "\n\n" + format_confusion(summ) + "\n\n" + tail
+
+    return table
+
+
+def _ident_synth(kind: str) -> Callable[[dict], str]:
+    def table(sec: dict) -> str:
+        from aerohandling.identification.bench import format_confusion, format_table
+
+        rows = _get(sec, "kinds", kind)
+        if not isinstance(rows, dict):
+            raise KeyError(kind)
+        return format_table(rows) + "\n\n" + format_confusion(rows)
+
+    return table
+
+
+def table_ident_cli(sec: dict) -> str:
+    rows = [[f"`{k}`", f"{num(v)} s"] for k, v in (sec.get("commands") or {}).items()]
+    return _table(["command (whole process, report included)",
+                   f"wall time, median of {sec.get('repeats', '-')}"], rows)  # fmt: skip
+
+
+#: identification tables: marker name -> (section of identification.json, renderer)
+IDENT_TABLES: dict[str, tuple[str, Callable[[dict], str]]] = {
+    **{f"ident_independent_{k}": ("independent", _ident_independent(k)) for k in IDENT_KINDS},
+    **{f"ident_synth_{k}": ("synth", _ident_synth(k)) for k in IDENT_KINDS},
+    "ident_cli": ("cli", table_ident_cli),
+}
+
+
 TABLES: dict[str, Callable[[dict], str]] = {
     "env": table_env,
     "mpc": table_mpc,
@@ -353,7 +419,9 @@ def _inline(name: str, data: dict) -> str:
     return num(v)
 
 
-def render_marker(name: str, data: dict, verdicts: dict | None, block: bool) -> str:
+def render_marker(
+    name: str, data: dict, verdicts: dict | None, block: bool, ident: dict | None = None
+) -> str:
     """The text between the markers of ``name``."""
     if not block:
         return _inline(name, data)
@@ -361,17 +429,29 @@ def render_marker(name: str, data: dict, verdicts: dict | None, block: bool) -> 
         if not verdicts:
             return _missing(name)
         return _verdicts_table(verdicts)
+    if name in IDENT_TABLES:
+        section, fn = IDENT_TABLES[name]
+        sec = (ident or {}).get(section)
+        if not isinstance(sec, dict):
+            return _missing(section, name)
+        try:
+            body = fn(sec)
+        except KeyError:
+            return _missing(section, name)
+        return body + "\n\n" + _caption(section, sec)
     if name not in TABLES:
-        raise RenderError(f"unknown table {name!r}: allowed {sorted([*TABLES, 'verdicts'])}")
+        allowed = sorted([*TABLES, *IDENT_TABLES, "verdicts"])
+        raise RenderError(f"unknown table {name!r}: allowed {allowed}")
     sec = data.get(name)
     if not isinstance(sec, dict):
         return _missing(name)
     return TABLES[name](sec) + "\n\n" + _caption(name, sec)
 
 
-def _missing(name: str) -> str:
+def _missing(name: str, table: str | None = None) -> str:
+    what = f"`{name}`" + (f" (table `{table}`)" if table else "")
     return (f"*Not measured yet: `python benchmarks/{SOURCES.get(name, '?')}` records section "
-            f"`{name}`, then `python benchmarks/render_tables.py` fills this table.*")  # fmt: skip
+            f"{what}, then `python benchmarks/render_tables.py` fills this table.*")  # fmt: skip
 
 
 def _check_markers(path: Path, text: str) -> None:
@@ -392,7 +472,9 @@ def _check_markers(path: Path, text: str) -> None:
                           f"(<!-- /perf:{open_name} -->)")  # fmt: skip
 
 
-def render_text(path: Path, text: str, data: dict, verdicts: dict | None) -> str:
+def render_text(
+    path: Path, text: str, data: dict, verdicts: dict | None, ident: dict | None = None
+) -> str:
     _check_markers(path, text)
 
     def sub(m: re.Match) -> str:
@@ -403,7 +485,7 @@ def render_text(path: Path, text: str, data: dict, verdicts: dict | None) -> str
                               "put a table's markers on lines of their own, or name one "
                               "figure (section.key)")  # fmt: skip
         try:
-            new = render_marker(name, data, verdicts, block)
+            new = render_marker(name, data, verdicts, block, ident)
         except RenderError as err:
             raise RenderError(f"{path}: {err}") from None
         if block:
@@ -429,15 +511,18 @@ def doc_files(root: Path) -> list[Path]:
     return [p for p in [root / "README.md", *sorted((root / "docs").glob("*.md"))] if p.is_file()]
 
 
-def run(root: Path, results: Path, verdicts: Path, check: bool) -> list[Path]:
+def run(
+    root: Path, results: Path, verdicts: Path, check: bool, identification: Path | None = None
+) -> list[Path]:
     """Render every doc file; returns those out of date (check) or rewritten."""
     from aerohandling.core.files import atomic_write_text
 
     data, vdoc = _read_json(results), _read_json(verdicts) or None
+    ident = _read_json(identification) if identification is not None else {}
     new_texts = {}
     for path in doc_files(root):
         old = path.read_text(encoding="utf-8")
-        new = render_text(path.relative_to(root), old, data, vdoc)
+        new = render_text(path.relative_to(root), old, data, vdoc, ident)
         if new != old:
             new_texts[path] = new
     if not check:  # all rendered before anything is written: one bad marker writes nothing
@@ -452,9 +537,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--root", type=Path, default=ROOT, help="the checkout (README.md, docs/)")
     ap.add_argument("--results", type=Path, default=RESULTS)
     ap.add_argument("--verdicts", type=Path, default=VERDICTS)
+    ap.add_argument("--identification", type=Path, default=IDENTIFICATION)
     args = ap.parse_args(argv)
     try:
-        changed = run(args.root, args.results, args.verdicts, args.check)
+        changed = run(args.root, args.results, args.verdicts, args.check, args.identification)
     except (RenderError, OSError) as err:
         print(f"render_tables: error: {err}", file=sys.stderr)
         return 2
