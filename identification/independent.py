@@ -253,12 +253,11 @@ def _steering_shape(rng, t):
         x += np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi)) / (0.3 + f)
     # three ramp-steps (0.3-0.8 s ramps), held 2-5 s, random sign
     for _ in range(3):
-        t0 = rng.uniform(0, t[-1] - 6)
+        t0 = rng.uniform(0, max(t[-1] - 6, 0.5))
         w = rng.uniform(0.3, 0.8)
         hold = rng.uniform(2, 5)
         s = np.clip((t - t0) / w, 0, 1) - np.clip((t - t0 - w - hold) / w, 0, 1)
         x += rng.choice([-1.0, 1.0]) * 1.5 * s
-    x -= x[0] * np.exp(-t / 5.0) * 0.0  # keep the non-zero start
     return x / np.std(x)
 
 
@@ -482,7 +481,8 @@ def vehicle_case(effect: str | None = None, seed: int = 0, duration: float = 60.
         "vy0": float(x0[pl.VY]),
     }
     clean = {"r_true": r_true, "r_sensor": r, "p_true": rec["p"], "ay_sensor": ay,
-             "delta_sw_true": dsw_true[idx], "delta": rec["delta"]}  # fmt: skip
+             "ay_kin": rec["ay"], "ax": ax, "delta_sw_true": dsw_true[idx],
+             "delta": rec["delta"]}  # fmt: skip
     return Case(VT, b, "single_track", effect, truth, channel, base, meta, clean)
 
 
