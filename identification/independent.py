@@ -361,9 +361,13 @@ def vehicle_case(effect: str | None = None, seed: int = 0, duration: float = 60.
         raise ValueError(f"unknown vehicle effect {effect!r}: allowed {sorted(VT_EFFECTS)}")
     rng = np.random.default_rng(seed)
     lo, hi, pname, channel = VT_EFFECTS[effect] if effect else (0.0, 0.0, "", "r")
-    size = float(rng.uniform(lo, hi)) if effect else 0.0
+    # the size and sign are drawn for a null too: the null of a seed has the same car and
+    # the same drive as the effect cases of that seed
+    u_size = rng.random()
+    size = float(lo + (hi - lo) * u_size) if effect else 0.0
+    sign = float(rng.choice([-1.0, 1.0]))
     if effect == "road_bank":
-        size *= rng.choice([-1.0, 1.0])
+        size *= sign
     saturating = effect == "tire_saturation"
     mu = size if saturating else 1.0
     sigma = size if effect == "tire_relaxation" else None
@@ -535,7 +539,8 @@ def forced_case(effect: str | None = None, seed: int = 0, noise: float = 1.0) ->
     P = load_aero_params()
     L, A = P.L, P.A
     lo, hi, pname, channel = FO_EFFECTS[effect] if effect else (0.0, 0.0, "", "CZ")
-    size = float(rng.uniform(lo, hi)) if effect else 0.0
+    u_size = rng.random()
+    size = float(lo + (hi - lo) * u_size) if effect else 0.0
     level = float(rng.uniform(0.7, 1.5))
     U = float(rng.uniform(30.0, 45.0))
     truth: dict[str, float] = {}
@@ -731,7 +736,8 @@ def load_case(
     L, A = 1.183, 0.16668
     D = np.sqrt(A)
     lo, hi, pname, channel = LT_EFFECTS[effect] if effect else (0.0, 0.0, "", "CY")
-    size = float(rng.uniform(lo, hi)) if effect else 0.0
+    u_size = rng.random()
+    size = float(lo + (hi - lo) * u_size) if effect else 0.0
     speeds = (40.0,) if rng.random() < 0.5 else (30.0, 40.0, 50.0)
     st_c = rng.uniform(0.03, 0.08)
     line_f = float(rng.uniform(7.0, 14.0))
