@@ -31,7 +31,9 @@ trial)::
     .venv/bin/python benchmarks/bench_identification.py --independent --nulls 300 --per-effect 10
 
 The full default (``bench_independent.PER_EFFECT`` / ``NULLS``): vehicle tests 11 effects x 8
-+ 60 nulls, forced oscillation 12 x 10 + 300 nulls, load series 6 x 8 + 60 nulls. Every run
++ 60 nulls, forced oscillation 12 x 8 + 300 nulls, load series 6 x 8 + 60 nulls (652 trials;
+per trial on this 2-core machine, idle: vehicle ~6 s, forced oscillation ~1-2 s, loads
+~1-3 s: about 14 min on 2 workers). Every run
 records its figures and the CLI wall times (median of ``--repeats``, report included) into
 ``benchmarks/results/identification.json`` (``_results.record``) and the tables of
 docs/identification.md are rendered from it (``benchmarks/render_tables.py``).
@@ -91,7 +93,9 @@ def timings() -> list[tuple[str, float, str]]:
 
 
 def command_timings(repeats: int) -> list[tuple[str, float]]:
-    """Median wall time of the whole command, as a user runs it."""
+    """Median wall time of the whole command, as a user runs it (none when ``repeats`` < 1)."""
+    if repeats < 1:
+        return []
     exe = Path(sys.executable).with_name("aerohandling")
     cli = str(exe) if exe.exists() else shutil.which("aerohandling")
     if cli is None:
@@ -150,6 +154,13 @@ def independent(args: argparse.Namespace) -> None:
     figures: dict = {
         "design": {
             "quick": bool(args.quick),
+            # fewer trials than the default design (--quick, --per-effect, --nulls)
+            "reduced": any(
+                sum(1 for t in tl if t.kind == k and t.effect) < bi.PER_EFFECT[k] * n_eff
+                or sum(1 for t in tl if t.kind == k and t.effect is None) < bi.NULLS[k]
+                for k in kinds
+                for n_eff in [len(bi.EFFECTS_BY_KIND[k])]
+            ),
             "per_effect": {k: sum(1 for t in tl if t.kind == k and t.effect) for k in kinds},
             "nulls": {k: sum(1 for t in tl if t.kind == k and t.effect is None) for k in kinds},
             "workers": workers,
@@ -190,7 +201,7 @@ def main() -> None:
     ap.add_argument("--nulls", default=None,
                     help="independent: nulls per kind, N or vt=60,fo=300,lt=60")  # fmt: skip
     ap.add_argument("--per-effect", default=None,
-                    help="independent: trials per effect, N or vt=8,fo=10,lt=8")  # fmt: skip
+                    help="independent: trials per effect, N or vt=8,fo=8,lt=8")  # fmt: skip
     ap.add_argument("--kinds", default=None, help="independent: vt,fo,lt (default all)")
     ap.add_argument("--trials-out", default=None, help="independent: every trial as JSON")
     ap.add_argument("--no-record", action="store_true", help="print only, record nothing")
@@ -203,7 +214,7 @@ def main() -> None:
     args = ap.parse_args()
     if args.independent:
         load0 = os.getloadavg()
-        cmd = command_timings(args.repeats) if args.repeats > 0 else []
+        cmd = command_timings(args.repeats)
         for name, sec in cmd:
             print(f"  {name:60s} {sec:6.2f} s (median of {args.repeats}, report included)")
         if cmd and not args.no_record:

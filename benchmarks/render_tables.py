@@ -338,7 +338,7 @@ def _ident_independent(kind: str) -> Callable[[dict], str]:
             raise KeyError(kind)
         nl, va, sm = summ["nulls"], summ["validation"], summ["seconds_median"]
         d = sec.get("design") or {}
-        size = "quick (reduced)" if d.get("quick") else "full"
+        size = "reduced" if d.get("reduced") or d.get("quick") else "full"
         ub = f"{nl['upper95']:.1%}" if nl.get("upper95") is not None else "-"
         tail = (
             f"{summ['trials']} trials ({size} design), {d.get('workers', '-')} workers. "

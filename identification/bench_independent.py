@@ -57,7 +57,7 @@ EXPECT: dict[tuple[str, str], tuple[tuple[str | None, str | None], ...]] = {
 ALIASES: dict[tuple[str, str], tuple[str, ...]] = {}
 #: default design: trials per injected effect and nulls per kind (the full benchmark; see
 #: benchmarks/bench_identification.py --independent for the measured cost)
-PER_EFFECT = {VT: 8, FO: 10, LT: 8}
+PER_EFFECT = {VT: 8, FO: 8, LT: 8}
 NULLS = {VT: 60, FO: 300, LT: 60}
 SEED0 = {VT: 1_000_000, FO: 2_000_000, LT: 3_000_000}
 
@@ -160,13 +160,18 @@ def run_trial(tr: Trial) -> Outcome:
     try:
         rep = identify(c.bundle, c.model).report
     except Exception as err:  # noqa: BLE001  (a benchmark records what broke, then goes on)
-        return Outcome(tr, [], c.truth, False, time.perf_counter() - t0, tg, c.meta,
+        return Outcome(tr, [], c.truth, False, time.perf_counter() - t0, tg, _meta(c),
                        f"{type(err).__name__}: {err}")  # fmt: skip
     ti = time.perf_counter() - t0
     keys = ("effect", "channel", "target", "parameters", "ci95", "delta_bic",
             "validation_nrmse_before", "validation_nrmse_after")  # fmt: skip
     steps = [{k: s.get(k) for k in keys} for s in rep["steps"]]
-    return Outcome(tr, steps, c.truth, bool(rep["final"]["residual_white"]), ti, tg, c.meta)
+    return Outcome(tr, steps, c.truth, bool(rep["final"]["residual_white"]), ti, tg, _meta(c))
+
+
+def _meta(c: Any) -> dict[str, Any]:
+    """The trial record's conditions: what the case drew, the base truths (vehicle, body)."""
+    return {**c.meta, "base": dict(c.base), "model": c.model, "channel": c.channel}
 
 
 def run(trial_list: Sequence[Trial], workers: int | None = None) -> list[Outcome]:

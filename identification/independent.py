@@ -53,7 +53,8 @@ Forced oscillation (:func:`forced_case`)
       grid; then an FIR anti-alias filter and decimation by 10 to 400 Hz
       (``scipy.signal.decimate``, zero phase);
     * records: non-integer cycle counts (3.3-6.8 cycles, at least 0.8 s), random phase;
-      8 frequencies 0.8-12 Hz drawn per case around the usual plan;
+      the usual 8 frequencies 1-12 Hz, each x 0.85-1.05 per case; one speed 30-45 m/s;
+      motion amplitudes x 0.8-1.2 of 8 mm and 0.878 deg; 4 static runs per motion;
     * noise: turbulence as a continuous second-order low-pass (corner 6-15 Hz) of white noise
       on the fine grid, passing through the chain, plus AR(2) sensor noise at 400 Hz with
       poles other than synth's; noise levels drawn per case (0.7-1.5 x the example's);
@@ -77,11 +78,13 @@ Load series (:func:`load_case`)
 
 Every case returns :class:`Case`: the bundle, the model to identify it with, the injected
 effect and its truth (parameter name -> value, the identifier's parameter names), plus the
-base truths (``base``) and the conditions drawn (``meta``).
+base truths (``base``), the conditions drawn (``meta``) and, for vehicle tests, noise-free
+signals (``clean``: true and sensed r, roll rate, ay) for the physics tests.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -385,8 +388,8 @@ def vehicle_case(effect: str | None = None, seed: int = 0, duration: float = 60.
     dsw_true = shape * scale  # steering-wheel angle the driver applies, rad
     # what reaches the column: play between wheel and rack
     dsw_col = _backlash(dsw_true, size) if effect == "steering_friction" else dsw_true
-    # gusts of aero yaw moment: band 0.8-2 Hz, zeta 0.3, rms 0.04 x m g L / 10 [est] (a few
-    # hundred N m, what a gusty cross wind gives a hatchback)
+    # gusts of aero yaw moment: band centre 0.8-2 Hz, zeta 0.3, rms (0.03-0.06) x m g L / 10
+    # [est] (100-300 N m: what a gusty cross wind gives a car at these speeds)
     mz = np.zeros(n_sim)
     gust = {}
     if effect == "coloured_disturbance":
@@ -517,8 +520,14 @@ def _lsim(num, den, u, dt):
     caller prepends a lead-in): what ``scipy.signal.lsim`` computes (exact for an input
     linear between samples), through the exact first-order-hold discretisation and
     ``lfilter`` (lsim's own loop is in Python, ~100 x slower on these lengths)."""
+    b, a = _foh(tuple(map(float, num)), tuple(map(float, den)), float(dt))
+    return signal.lfilter(b, a, u)
+
+
+@functools.lru_cache(maxsize=64)
+def _foh(num: tuple[float, ...], den: tuple[float, ...], dt: float):
     b, a, _ = signal.cont2discrete((num, den), dt, method="foh")
-    return signal.lfilter(np.ravel(b), np.ravel(a), u)
+    return np.ravel(b), np.ravel(a)
 
 
 def forced_case(effect: str | None = None, seed: int = 0, noise: float = 1.0) -> Case:

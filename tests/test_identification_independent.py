@@ -377,7 +377,7 @@ def test_identification_tables_render_from_their_json(tmp_path):
     text = doc.read_text()
     assert "old" not in text
     assert "| nothing (false positives) | 4 | 0 of 4, upper bound 52.7% |" in text
-    assert "upper bound 52.7%" in text and "quick (reduced) design" in text
+    assert "upper bound 52.7%" in text and "(reduced design)" in text
     assert "| `aerohandling identify x --model qum` | 12.3 s |" in text
     # a kind not recorded yet says so
     assert "table `ident_independent_vehicle_test`" in text
