@@ -27,16 +27,18 @@ upper bound, accepted steps that worsen the held-out free-run error, median wall
 trial)::
 
     .venv/bin/python benchmarks/bench_identification.py --independent            # full
-    .venv/bin/python benchmarks/bench_identification.py --independent --quick    # 2 per effect
+    .venv/bin/python benchmarks/bench_identification.py --independent --quick    # 2/effect, 6 nulls
     .venv/bin/python benchmarks/bench_identification.py --independent --nulls 300 --per-effect 10
 
 The full default (``bench_independent.PER_EFFECT`` / ``NULLS``): vehicle tests 11 effects x 8
-+ 60 nulls, forced oscillation 12 x 8 + 300 nulls, load series 6 x 8 + 60 nulls (652 trials;
-per trial on this 2-core machine, idle: vehicle ~6 s, forced oscillation ~1-2 s, loads
-~1-3 s: about 14 min on 2 workers). Every run
-records its figures and the CLI wall times (median of ``--repeats``, report included) into
-``benchmarks/results/identification.json`` (``_results.record``) and the tables of
-docs/identification.md are rendered from it (``benchmarks/render_tables.py``).
++ 100 nulls, forced oscillation 12 x 8 + 300 nulls, load series 6 x 8 + 300 nulls (932
+trials; per trial on this 2-core machine, today's identifier: vehicle ~5 s, forced
+oscillation ~0.5 s a null and ~2 s an effect, loads ~0.5 s: about 12 min on 2 workers with
+nothing else running). Every run records its figures and the CLI wall times (median of
+``--repeats``, report included) into ``benchmarks/results/identification.json``
+(``_results.record``) and the tables of docs/identification.md are rendered from it
+(``benchmarks/render_tables.py``). The synthetic benchmark records its rows there too
+(section ``synth``); ``--no-record`` prints only.
 """
 
 from __future__ import annotations
@@ -199,7 +201,7 @@ def main() -> None:
     ap.add_argument("--independent", action="store_true",
                     help="the benchmark on the independent generators, per data kind")  # fmt: skip
     ap.add_argument("--nulls", default=None,
-                    help="independent: nulls per kind, N or vt=60,fo=300,lt=60")  # fmt: skip
+                    help="independent: nulls per kind, N or vt=100,fo=300,lt=300")  # fmt: skip
     ap.add_argument("--per-effect", default=None,
                     help="independent: trials per effect, N or vt=8,fo=8,lt=8")  # fmt: skip
     ap.add_argument("--kinds", default=None, help="independent: vt,fo,lt (default all)")

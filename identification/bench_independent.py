@@ -55,10 +55,12 @@ EXPECT: dict[tuple[str, str], tuple[tuple[str | None, str | None], ...]] = {
 #: other names an identifier may give an injected effect (kind, effect) -> names; empty
 #: today: fill when the vocabulary names one of these effects otherwise
 ALIASES: dict[tuple[str, str], tuple[str, ...]] = {}
-#: default design: trials per injected effect and nulls per kind (the full benchmark; see
-#: benchmarks/bench_identification.py --independent for the measured cost)
+#: default design: trials per injected effect and nulls per kind (the full benchmark, ~12 min
+#: on 2 cores with today's per-trial costs: vehicle ~5 s, forced-oscillation null ~0.5 s and
+#: effect ~2 s, load series ~0.5 s; 0 false positives of 100 / 300 nulls bound the rate at
+#: 3.0 % / 1.0 %, one-sided 95 %)
 PER_EFFECT = {VT: 8, FO: 8, LT: 8}
-NULLS = {VT: 60, FO: 300, LT: 60}
+NULLS = {VT: 100, FO: 300, LT: 300}
 SEED0 = {VT: 1_000_000, FO: 2_000_000, LT: 3_000_000}
 
 
