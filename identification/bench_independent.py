@@ -307,6 +307,15 @@ def outcome_rows(outcomes: Sequence[Outcome]) -> list[dict[str, Any]]:
     ]  # fmt: skip
 
 
+def outcomes_from_rows(rows: Sequence[dict[str, Any]]) -> list[Outcome]:
+    """The outcomes back from :func:`outcome_rows` (re-score a saved run without rerunning)."""
+    return [
+        Outcome(Trial(r["kind"], r["effect"], r["seed"]), r["steps"], r["truth"], r["white"],
+                r["identify_s"], r["generate_s"], r.get("meta") or {}, r.get("error"))
+        for r in rows
+    ]  # fmt: skip
+
+
 # ------------------------------------------------------------------------------ text tables
 
 

@@ -325,6 +325,17 @@ def test_reduced_forced_oscillation_benchmark():
     assert s["nulls"]["n"] == 3 and s["nulls"]["false_positives"] == 0
     assert set(s["effects"]) == {"drift", "sensor_resonance"}
     assert s["validation"]["accepted_steps"] == sum(len(o.steps) for o in out)
+    # the saved trial record scores the same
+    rows = json.loads(json.dumps(bi.outcome_rows(out)))
+    assert bi.summarize(bi.outcomes_from_rows(rows), "forced_oscillation") == s
+
+
+def test_pool_gives_the_serial_result():
+    tl = [bi.Trial("forced_oscillation", None, 11), bi.Trial("load_time_series", "offset", 12)]
+    serial, pooled = bi.run(tl, workers=1), bi.run(tl, workers=2)
+    assert [(o.trial, o.steps, o.truth) for o in serial] == [
+        (o.trial, o.steps, o.truth) for o in pooled
+    ]
 
 
 @pytest.mark.slow
