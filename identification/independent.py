@@ -827,3 +827,35 @@ def case(kind: str, effect: str | None, seed: int) -> Case:
     if kind not in GENERATORS:
         raise ValueError(f"unknown data kind {kind!r}: allowed {sorted(GENERATORS)}")
     return GENERATORS[kind](effect, seed)
+
+
+def write(c: Case, path: str | Path) -> Path:
+    """Write a case's bundle to disk (CSV + sidecar, :func:`~...bundle.write_bundle`), e.g. to
+    run ``aerohandling identify`` on it."""
+    from aerohandling.measurements.bundle import write_bundle
+
+    b = c.bundle
+    runs = {rid: {"t": r.t, **r.signals} for rid, r in b.runs.items()}
+    return write_bundle(
+        path,
+        b.kind,
+        b.sample_rate_hz,
+        runs,
+        {k: v for k, v in b.signals.items() if k != "t"},
+        body=b.body or None,
+        runs_meta={rid: r.meta for rid, r in b.runs.items()} if b.kind != VT else None,
+        vehicle=b.vehicle or None,
+        description=b.description,
+    )
+
+
+if __name__ == "__main__":  # python -m aerohandling.identification.independent KIND EFFECT SEED OUT
+    import json
+    import sys
+
+    if len(sys.argv) != 5:
+        sys.exit(f"usage: {Path(sys.argv[0]).name} KIND EFFECT|none SEED OUT.csv")
+    kind, eff, seed, out = sys.argv[1:]
+    c = case(kind, None if eff == "none" else eff, int(seed))
+    p = write(c, out)
+    print(p, json.dumps({"model": c.model, "effect": c.effect, "truth": c.truth}))

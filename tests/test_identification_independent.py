@@ -237,6 +237,16 @@ def test_same_seed_same_bundle(kind, effect):
     )
 
 
+def test_written_case_reads_back(tmp_path):
+    from aerohandling.measurements.bundle import load_bundle
+
+    c = ind.vehicle_case("imu_misalignment", 3, duration=6.0)
+    b = load_bundle(ind.write(c, tmp_path / "case.csv"))
+    assert {"p", "q", "r"} <= set(b.signal_names)
+    assert b.vehicle["wheelbase_m"] == pytest.approx(c.base["wheelbase_m"])
+    np.testing.assert_allclose(b.runs["0"].signals["r"], c.bundle.runs["0"].signals["r"], rtol=1e-9)
+
+
 def test_unknown_effect_is_refused_naming_the_allowed():
     with pytest.raises(ValueError, match="allowed"):
         ind.vehicle_case("steering_compliance")
