@@ -7,7 +7,11 @@ elsewhere. The three generators here share **no model code** with :mod:`.vehicle
 :mod:`.forced`, :mod:`.loads` or :mod:`.synth`; what they share is only the bundle format
 (:class:`aerohandling.measurements.bundle.Bundle`, :class:`~...bundle.Run`) and, for the
 vehicle tests, the environment's plant :class:`aerohandling.vehicle.plant.VehiclePlant` (the
-env's 20-state model, not the identification's single track). Every case is a pure function
+env's 20-state model, not the identification's single track). One caveat for the
+``tire_saturation`` cases: the plant's Magic Formula is the project's one tyre formula, so an
+identifier whose single track uses it (issue #13 item 6) shares the tyre *shape* with this
+generator; the rest (steering system, roll, load transfer, relaxation, ride, the RK4
+integration at 1 kHz, the per-case car) is the env's alone. Every case is a pure function
 of its seed (``numpy.random.default_rng(seed)``; same seed -> bit-identical bundle).
 
 Vehicle tests (:func:`vehicle_case`)
