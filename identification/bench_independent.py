@@ -48,8 +48,13 @@ KINDS = (VT, FO, LT)
 EXPECT: dict[tuple[str, str], tuple[tuple[str | None, str | None], ...]] = {
     (FO, "nonlinear_stiffness"): (("CZ", "z"),),
     (FO, "first_order_lag"): (("CZ", None),),
+    # vehicle tests: the term's channel and target as the identifier names them (joint
+    # problem "r+ay": each term names the output it acts on; branch vframe's make_terms)
     (VT, "sensor_bias"): (("r", "r"),),
     (VT, "coupling"): (("ay", "ax"),),
+    (VT, "time_delay"): (("r", "delta_sw"),),
+    (VT, "first_order_lag"): (("r", "r"),),
+    (VT, "imu_misalignment"): (("r", "p"),),
     (LT, "coupling"): (("CMZ", "CY"), ("CY", "CMZ")),
 }
 #: other names an identifier may give an injected effect (kind, effect) -> names; empty

@@ -28,7 +28,7 @@ Vehicle tests (:func:`vehicle_case`)
       its speed-dependent EPS assist) is updated every 2 ms step (the plant is a constant-speed
       model: the speed is quasi-static, ax = dv/dt is logged from the profile);
     * vehicles: mass, yaw inertia (dynamic index k^2/(a b) 0.8-1.2), a/L, wheelbase, axle
-      cornering stiffnesses, steering ratio and relaxation length drawn per case within the
+      cornering stiffnesses and steering ratio drawn per case within the
       ranges of ``configs/vehicles/hatchback_c_segment.yaml`` and domain §2 (C-segment to
       mid-size SUV), roll stiffness and tyre friction too (:data:`VEHICLE_RANGES`);
     * starts: initial lateral velocity and yaw rate not at the steady state of the initial
@@ -40,8 +40,27 @@ Vehicle tests (:func:`vehicle_case`)
     * sensor noise: white plus a little coloured (AR(1), pole 0.995 at 100 Hz) on r, ay, p, q;
       the logged ay is the road-plane lateral acceleration (a roll-compensated IMU: body roll
       does not tilt it, a road bank does);
-    * injected effects (:data:`VT_EFFECTS`): see each ``_vt_*`` helper.  The null cases are
-      the same drives in the linear range with nothing injected.
+    * injected effects (:data:`VT_EFFECTS`), truths in the identifier's conventions and
+      names (``time_delay``: tau_s = -(the CAN lateness), since the identifier's tau delays
+      the model input; ``speed_dependent_understeer``: cf_speed_slope of c_f (1 + s (v - 20));
+      the drawn sign applied to bias, tilt, bank, speed slope and coupling,
+      :data:`SIGNED_VT`). The null cases are the same drives in the linear range with
+      nothing injected.
+    * what a null is null FOR: the identifier's base model (linear single track, steering
+      ratio, no relaxation, rigid steering). So every case but ``tire_relaxation`` has a
+      relaxation length of :data:`SIGMA_NULL` (0.025 m: a slip lag <= 2.5 ms, below the
+      log step), every case a torsion bar of :data:`TORSION_BAR_STIFF` (steering compliance
+      under aligning torque < 0.3 % of the road-wheel angle; the vocabulary's
+      ``steering_compliance`` is not injected by this generator), and the declared steering
+      ratio is the plant's one, which is then also the effective one. The plant's other
+      extra physics stays in every case, nulls included, because a real car has it and the
+      vocabulary has no effect for it at these sizes: roll dynamics (a roll-compensated ay;
+      roll steer is not modelled by the plant), lateral load transfer and the Magic-Formula
+      tyres' curvature at 0.2-0.35 g (a few % of the cornering force at the peaks; the
+      vocabulary's ``tire_saturation`` is for the track-style 0.6-0.8 g cases), the steering
+      system's friction and EPS deadband (wheel-angle scale errors ~1e-4 rad at the stiff
+      torsion bar, below the 0.1 deg quantisation) and the half-car ride (no yaw or ay
+      coupling in a constant-speed plant).
     * logged: t, v, delta_sw, r, ay, ax, p, q (+ beta for about a third of the cases); the
       sidecar carries the wheelbase, and for about half the cases the declared steering ratio,
       mass, CG position and yaw radius of gyration.
@@ -159,18 +178,40 @@ def _ar1(rng, n, std, pole, lead=2000):
 #: effects the vehicle generator injects: (low, high) of the size drawn uniformly per case,
 #: the truth parameter's name, the channel it is on. Sizes: what a road or track log shows.
 VT_EFFECTS: dict[str, tuple[float, float, str, str]] = {
-    "sensor_bias": (0.004, 0.012, "bias", "r"),  # yaw-rate bias, rad/s
-    "time_delay": (0.05, 0.15, "tau_s", "r"),  # CAN steering angle late vs IMU, s
+    "sensor_bias": (0.004, 0.012, "bias", "r"),  # yaw-rate bias, rad/s (sign random)
+    # the logged (CAN) angle is LATE against the IMU by the drawn size s: dsw_log(t) =
+    # dsw_true(t - s); the identifier's tau_s delays the model input, dsw_log(t - tau), so
+    # the truth in its convention is tau_s = -s (negative)
+    "time_delay": (0.05, 0.15, "tau_s", "r"),
     "first_order_lag": (0.05, 0.15, "tau_s", "r"),  # IMU yaw-rate filter, s
-    "tire_relaxation": (1.0, 2.0, "sigma_m", "r"),  # relaxation length, m (nominal 0.3-0.5)
+    "tire_relaxation": (0.6, 1.5, "sigma_m", "r"),  # relaxation length, m (others: SIGMA_NULL)
     "tire_saturation": (0.8, 1.0, "mu", "ay"),  # peak friction; high-ay drive (0.6-0.8 g)
-    "imu_misalignment": (0.035, 0.1, "tilt_rad", "r"),  # r_meas = r + sin(tilt) p, 2-6 deg
+    # r_meas = r + sin(tilt) p, 2-6 deg, sign random
+    "imu_misalignment": (0.035, 0.1, "tilt_rad", "r"),
     "road_bank": (0.02, 0.05, "bank_rad", "ay"),  # crossfall, rad (sign random)
-    "steering_friction": (0.015, 0.05, "play_rad", "r"),  # wheel-to-rack play, rad at wheel
-    "speed_dependent_understeer": (0.008, 0.02, "cf_slope_per_mps", "r"),  # -dcf/cf per m/s
+    "steering_friction": (0.015, 0.05, "play_rad", "r"),  # wheel-to-rack play (a width)
+    # c_f (1 + cf_speed_slope (v - 20 m/s)) as the identifier's single track writes it;
+    # size per m/s, sign random
+    "speed_dependent_understeer": (0.008, 0.02, "cf_speed_slope", "r"),
     "coloured_disturbance": (0.8, 2.0, "fn_hz", "r"),  # aero yaw-moment gusts (band centre)
-    "coupling": (0.08, 0.2, "kappa", "ay"),  # ay += kappa ax
+    "coupling": (0.08, 0.2, "kappa", "ay"),  # ay += kappa ax (sign random)
 }
+#: effects whose drawn sign is applied (both signs physical); play is a width, a delay of
+#: the CAN angle, a filter, a relaxation length, a friction and a gust band have one sign
+SIGNED_VT = ("sensor_bias", "imu_misalignment", "road_bank", "speed_dependent_understeer",
+             "coupling")  # fmt: skip
+#: relaxation length of every case but ``tire_relaxation``, m: the plant needs > 0 and its
+#: RK4 sub-step (1 ms) needs v / sigma * 1 ms < 2.8 up to 35 m/s (0.01 m diverges); at
+#: 0.025 m the slip lag sigma / v is <= 2.5 ms, a quarter of the 10 ms log step (the base
+#: single track has no relaxation, so a null must not carry a detectable one: the yaw-rate
+#: change from 0.025 to 0.05 m, about that from 0 to 0.025 m, is < 10 % of the yaw-rate
+#: noise on a null drive (measured 2-3 %), see tests)
+SIGMA_NULL = 0.025
+#: torsion-bar stiffness of every case, N m/rad: 100 x the hatchback's 150 [est] so that the
+#: steering system's compliance under aligning torque is negligible for the identifier's
+#: base model (measured: road-wheel angle / (wheel angle / ratio) within 0.3 % of 1, see
+#: tests); the file's 150 N m/rad gives ~6.5 % less road-wheel angle
+TORSION_BAR_STIFF = 15000.0
 #: per-case vehicle ranges (uniform), C-segment hatchback to mid-size SUV: domain §2 and
 #: configs/vehicles/hatchback_c_segment.yaml (mass 1400, Iz 2500, a 1.05, L 2.62, c_f 85 k,
 #: c_r 125 k, ratio 15, sigma 0.45) [est] ranges around them
@@ -182,7 +223,6 @@ VEHICLE_RANGES: dict[str, tuple[float, float]] = {
     "cf_per_kg": (50.0, 75.0),  # front axle cornering stiffness / mass, N/rad/kg
     "cr_over_cf": (1.25, 1.7),  # rear / front (understeer)
     "ratio": (13.0, 17.5),  # steering ratio
-    "sigma": (0.3, 0.5),  # relaxation length, m
     "roll_stiffness_per_kg": (45.0, 65.0),  # N m/rad/kg
 }
 FS_LOG = 100.0  # Hz, the log's rate
@@ -208,7 +248,7 @@ def _vehicle_params(rng, mu: float, sigma_override: float | None = None):
     iz = u["dynamic_index"] * a * b * m
     cf = u["cf_per_kg"] * m
     cr = cf * u["cr_over_cf"]
-    sigma = sigma_override if sigma_override is not None else u["sigma"]
+    sigma = sigma_override if sigma_override is not None else SIGMA_NULL
     ch = d["chassis"]
     ch["mass"]["value"] = m
     ch["sprung_mass"]["value"] = 0.89 * m  # hatchback file ratio 1250 / 1400
@@ -225,6 +265,7 @@ def _vehicle_params(rng, mu: float, sigma_override: float | None = None):
     ty["relaxation_length"]["value"] = sigma
     ty["friction_coefficient"]["value"] = mu
     d["steering"]["ratio"]["value"] = u["ratio"]
+    d["steering"]["torsion_bar_stiffness"]["value"] = TORSION_BAR_STIFF
     params = validate_mapping(d, VehicleParams, "independent vehicle")
     base = {
         "mass_kg": m,
@@ -373,7 +414,7 @@ def vehicle_case(effect: str | None = None, seed: int = 0, duration: float = 60.
     u_size = rng.random()
     size = float(lo + (hi - lo) * u_size) if effect else 0.0
     sign = float(rng.choice([-1.0, 1.0]))
-    if effect == "road_bank":
+    if effect in SIGNED_VT:
         size *= sign
     saturating = effect == "tire_saturation"
     mu = size if saturating else 1.0
@@ -408,7 +449,9 @@ def vehicle_case(effect: str | None = None, seed: int = 0, duration: float = 60.
     x0[pl.TP] = dsw_col[0]
     x0[pl.VY] = rng.uniform(-0.4, 0.4)
     x0[pl.R] = rng.uniform(-0.06, 0.06)
-    slope = size if effect == "speed_dependent_understeer" else 0.0
+    # truth in the single track's convention c_f (1 + s (v - 20)); the plant helper takes
+    # the loss rate, c_f (1 - slope (v - 20))
+    slope = -size if effect == "speed_dependent_understeer" else 0.0
     step_every = int(round(1.0 / (FS_LOG * DT_SIM)))
     rec = simulate_plant(params, v, dsw_col, x0, mz, fy, slope, step_every)
     n_log = rec["r"].size
@@ -421,7 +464,7 @@ def vehicle_case(effect: str | None = None, seed: int = 0, duration: float = 60.
     r = r_true.copy()
     truth: dict[str, float] = {}
     if effect:
-        truth[pname] = size
+        truth[pname] = -size if effect == "time_delay" else size
     if effect == "imu_misalignment":
         r = r + np.sin(size) * rec["p"]
     if effect == "first_order_lag":  # sensor filter, applied at the simulation rate
@@ -436,7 +479,7 @@ def vehicle_case(effect: str | None = None, seed: int = 0, duration: float = 60.
     if effect == "coloured_disturbance":
         truth.update(gust)
     dsw_log = dsw_true[idx]
-    if effect == "time_delay":  # the logged (CAN) angle is late against the IMU
+    if effect == "time_delay":  # the logged (CAN) angle is late against the IMU (tau = -size)
         dsw_log = np.interp(tl - size, ts, dsw_true, left=dsw_true[0])
     dsw_log = dsw_log + rng.standard_normal(n_log) * DSW_NOISE
     dsw_log = np.round(dsw_log / DSW_QUANT) * DSW_QUANT

@@ -53,7 +53,7 @@ def test_misaligned_gyro_sees_roll_rate_exactly():
     c = ind.vehicle_case("imu_misalignment", 4)
     tilt = c.truth["tilt_rad"]
     cl = c.clean
-    assert 0.035 <= tilt <= 0.1
+    assert 0.035 <= abs(tilt) <= 0.1
     assert np.std(cl["p_true"]) > 0.01  # the plant rolls: there is something to leak
     np.testing.assert_allclose(
         cl["r_sensor"] - cl["r_true"], np.sin(tilt) * cl["p_true"], atol=1e-15
@@ -85,6 +85,79 @@ def test_vehicle_log_is_a_foreign_log():
     assert any("beta" not in k.bundle.runs["0"].signals for k in cases)
     assert any("steering_ratio" in k.bundle.vehicle for k in cases)
     assert any("steering_ratio" not in k.bundle.vehicle for k in cases)
+
+
+def test_time_delay_truth_is_in_the_identifiers_convention():
+    """The CAN angle is late by s; the identifier's tau_s delays the model input (dsw(t -
+    tau)), so the truth is tau_s = -s: shifting the logged angle by the truth recovers the
+    true angle, shifting it by -truth doubles the skew."""
+    c = ind.vehicle_case("time_delay", 5, duration=10.0)
+    tau = c.truth["tau_s"]
+    assert -0.15 <= tau <= -0.05
+    run = c.bundle.runs["0"]
+    true = c.clean["delta_sw_true"]
+    good = np.interp(run.t - tau, run.t, run.signals["delta_sw"])
+    bad = np.interp(run.t + tau, run.t, run.signals["delta_sw"])
+    sl = slice(30, -30)  # away from the ends
+    e_good = np.std((good - true)[sl])
+    e_bad = np.std((bad - true)[sl])
+    assert e_good < 0.003 and e_bad > 3 * e_good
+
+
+def test_nulls_are_null_for_the_base_model():
+    """No relaxation (0.025 m), a steering system without compliance (road-wheel angle within
+    0.3 % of wheel angle / ratio) and, where declared, the plant's ratio, in every null;
+    the relaxation cases draw 0.6-1.5 m."""
+    for seed in (0, 1, 2):
+        c = ind.vehicle_case(None, seed, duration=10.0)
+        assert c.base["sigma_m"] == ind.SIGMA_NULL
+        d, dsw = c.clean["delta"], c.clean["delta_sw_true"] / c.base["steering_ratio"]
+        k = float(np.dot(d, dsw) / np.dot(dsw, dsw))
+        assert abs(k - 1.0) < 0.003, k
+        if "steering_ratio" in c.bundle.vehicle:
+            assert c.bundle.vehicle["steering_ratio"] == c.base["steering_ratio"]
+    rl = ind.vehicle_case("tire_relaxation", 0, duration=5.0)
+    assert 0.6 <= rl.truth["sigma_m"] <= 1.5 and rl.base["sigma_m"] == rl.truth["sigma_m"]
+
+
+def test_null_relaxation_length_is_below_detectability(monkeypatch):
+    """A null drive with 0.025 m and with 0.05 m of relaxation (a lag linear in sigma: about
+    the change from 0 to 0.025 m): the true yaw rates differ by under 5 % of the yaw-rate
+    noise (3 mrad/s white; measured 2-3 %)."""
+    out = []
+    for sigma in (ind.SIGMA_NULL, 2 * ind.SIGMA_NULL):
+        monkeypatch.setattr(ind, "SIGMA_NULL", sigma)
+        out.append(ind.vehicle_case(None, 0, duration=20.0).clean["r_true"])
+    diff = np.std(out[0] - out[1])
+    assert np.std(out[0]) > 0.02  # a real drive
+    assert diff < 0.05 * ind.NOISE_VT["r"], diff
+
+
+def test_signs_are_drawn_and_truths_follow_them(monkeypatch):
+    """bias, tilt, bank, speed slope and coupling: both signs over seeds, the truth with the
+    sign; the speed slope is the single track's cf_speed_slope (c_f (1 + s (v - 20))), the
+    plant helper gets the loss rate -s."""
+    seen = {}
+    real = ind.simulate_plant
+
+    def spy(params, v, dsw, x0=None, mz=None, fy=None, cf_slope_per_mps=0.0, log_every=5,
+            **kw):  # fmt: skip
+        seen["slope"] = cf_slope_per_mps
+        return real(params, v[:501], dsw[:501], x0, mz[:501], fy[:501], cf_slope_per_mps,
+                    log_every, **kw)  # fmt: skip
+
+    monkeypatch.setattr(ind, "simulate_plant", spy)
+    for eff in ind.SIGNED_VT:
+        lo, hi, name, _ = ind.VT_EFFECTS[eff]
+        signs = set()
+        for seed in range(8):
+            c = ind.vehicle_case(eff, seed, duration=1.0)
+            tv = c.truth[name]
+            assert lo <= abs(tv) <= hi
+            signs.add(np.sign(tv))
+            if eff == "speed_dependent_understeer":
+                assert name == "cf_speed_slope" and seen["slope"] == -tv
+        assert signs == {-1.0, 1.0}, eff
 
 
 def test_saturation_cases_reach_high_lateral_acceleration():
