@@ -12,12 +12,15 @@ Per data kind (:func:`summarize`):
   channel / target :data:`EXPECT` asks for), "named anywhere" (any accepted step names it) and
   "extra" (an accepted effect other than the injected one); a confusion table (rows:
   injected, columns: first accepted);
-* parameter coverage: for every truth parameter of the injected effect that the naming step
-  reports a 95 % interval for, the fraction of those trials whose interval covers the truth,
-  with its two-sided 95 % Clopper-Pearson interval; steps naming the effect without an
-  interval are counted apart (``no_interval``);
+* parameter coverage: for every truth parameter of the injected effect, the first step
+  naming the effect that reports that parameter (added mass: c_m on CZ and c_j on CMY are
+  two steps) and, where it gives a 95 % interval, whether the interval covers the truth;
+  the fraction with its two-sided 95 % Clopper-Pearson interval; steps naming the effect
+  without an interval are counted apart (``no_interval``);
 * false positives: the nulls with any accepted step, with the one-sided 95 % Clopper-Pearson
   upper bound (0 of n gives 1 - 0.05^(1/n), ~3/n);
+* errors: a trial whose identification raised is NOT scored (neither a clean null nor a
+  miss): it is left out of every n and counted in ``errors`` (per effect, nulls, kind);
 * validation: accepted steps whose held-out free-run NRMSE got worse
   (``validation_nrmse_after > validation_nrmse_before``), and steps without a held-out value
   (``not_held_out``: families whose problem does not implement ``validation_error`` yet);
@@ -30,6 +33,7 @@ import math
 import os
 import statistics
 import time
+import zlib
 from collections import Counter, defaultdict
 from collections.abc import Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -117,6 +121,14 @@ class Outcome:
     def extra(self) -> bool:
         return any(not self.names(s) for s in self.steps)
 
+    def reporting_step(self, param: str) -> dict[str, Any] | None:
+        """The first step naming the injected effect that reports ``param`` (the coverage of
+        that parameter's interval)."""
+        for s in self.steps:
+            if self.names(s) and param in (s.get("parameters") or {}):
+                return s
+        return None
+
     def naming_step(self) -> dict[str, Any] | None:
         """The first step naming the injected effect in the channel / target its truth is
         stated for (the first pair of :data:`EXPECT`), for the coverage of its intervals."""
@@ -137,7 +149,8 @@ def trials(
     effects: dict[str, Sequence[str]] | None = None,
 ) -> list[Trial]:
     """The trial list: per kind, every effect (or ``effects[kind]``) x ``per_effect`` seeds
-    plus ``nulls`` null cases; seeds fixed per (kind, effect, index)."""
+    plus ``nulls`` null cases; seeds fixed per (kind, effect, index) by :func:`effect_seed0`
+    (a stable hash of the names: adding or removing an effect changes no other's seeds)."""
 
     def pick(v, kind, default):
         if v is None:
@@ -148,12 +161,21 @@ def trials(
     for kind in kinds:
         effs = list(effects[kind]) if effects and kind in effects else list(EFFECTS_BY_KIND[kind])
         n_eff = pick(per_effect, kind, PER_EFFECT)
-        for j, eff in enumerate(sorted(EFFECTS_BY_KIND[kind])):
+        for eff in sorted(EFFECTS_BY_KIND[kind]):
             if eff not in effs:
                 continue
-            out += [Trial(kind, eff, SEED0[kind] + 10_000 * (j + 1) + i) for i in range(n_eff)]
+            s0 = effect_seed0(kind, eff)
+            out += [Trial(kind, eff, s0 + i) for i in range(n_eff)]
         out += [Trial(kind, None, SEED0[kind] + i) for i in range(pick(nulls, kind, NULLS))]
     return out
+
+
+def effect_seed0(kind: str, effect: str) -> int:
+    """First seed of the trials of (``kind``, ``effect``): SEED0[kind] + 10 000 x (1 + the
+    CRC-32 of ``"kind/effect"`` mod 99 991), so it depends on the names alone (the nulls use
+    SEED0[kind] + i, i < 10 000; two effects of a kind colliding is checked in tests)."""
+    h = zlib.crc32(f"{kind}/{effect}".encode()) % 99_991
+    return SEED0[kind] + 10_000 * (1 + h)
 
 
 def run_trial(tr: Trial) -> Outcome:
@@ -225,8 +247,12 @@ def _covers(iv: Any, truth: float) -> bool | None:
 
 def summarize(outcomes: Sequence[Outcome], kind: str) -> dict[str, Any]:
     """The per-kind figures (see the module docstring); JSON-ready."""
-    outs = [o for o in outcomes if o.trial.kind == kind]
+    outs_all = [o for o in outcomes if o.trial.kind == kind]
+    outs = [o for o in outs_all if o.error is None]  # an errored trial is not scored
     by: dict[str | None, list[Outcome]] = defaultdict(list)
+    err_by: Counter = Counter(o.trial.effect for o in outs_all if o.error is not None)
+    for o in outs_all:
+        by.setdefault(o.trial.effect, [])
     for o in outs:
         by[o.trial.effect].append(o)
     effects = {}
@@ -237,11 +263,9 @@ def summarize(outcomes: Sequence[Outcome], kind: str) -> dict[str, Any]:
         no_iv: Counter = Counter()
         rel_err: dict[str, list[float]] = defaultdict(list)
         for o in os_:
-            s = o.naming_step()
-            if s is None:
-                continue
             for p, tv in o.truth.items():
-                if p not in (s.get("parameters") or {}):
+                s = o.reporting_step(p)
+                if s is None:
                     continue
                 val = s["parameters"][p]
                 if tv:
@@ -262,7 +286,7 @@ def summarize(outcomes: Sequence[Outcome], kind: str) -> dict[str, Any]:
             "coverage": {p: _rate(d["k"], d["n"]) for p, d in cov.items()},
             "no_interval": dict(no_iv),
             "median_rel_error": {p: statistics.median(v) for p, v in rel_err.items()},
-            "errors": sum(o.error is not None for o in os_),
+            "errors": err_by[eff],
         }
     nulls = by.get(None, [])
     n0 = len(nulls)
@@ -275,7 +299,9 @@ def summarize(outcomes: Sequence[Outcome], kind: str) -> dict[str, Any]:
     worse = [s for s in vb if s["validation_nrmse_after"] > s["validation_nrmse_before"]]
     all_att = [o.attributed for e, os_ in by.items() if e is not None for o in os_]
     return {
-        "trials": len(outs),
+        "trials": len(outs_all),
+        "scored": len(outs),
+        "errored": sum(err_by.values()),
         "effects": effects,
         "attributed_all": _rate(sum(all_att), len(all_att)),
         "nulls": {
@@ -285,7 +311,7 @@ def summarize(outcomes: Sequence[Outcome], kind: str) -> dict[str, Any]:
             "upper95": upper_bound(k0, n0) if n0 else None,
             "effects_named": dict(named),
             "first": dict(first),
-            "errors": sum(o.error is not None for o in nulls),
+            "errors": err_by[None],
         },
         "validation": {
             "accepted_steps": len(steps),
@@ -298,7 +324,9 @@ def summarize(outcomes: Sequence[Outcome], kind: str) -> dict[str, Any]:
             "generate": statistics.median(o.generate_s for o in outs) if outs else None,
         },
         "seconds_total": sum(o.identify_s + o.generate_s for o in outs),
-        "errors": [f"{o.trial.effect}/{o.trial.seed}: {o.error}" for o in outs if o.error][:10],
+        "errors": [f"{o.trial.effect}/{o.trial.seed}: {o.error}" for o in outs_all if o.error][
+            :10
+        ],  # fmt: skip
     }
 
 
@@ -332,8 +360,9 @@ def _pct(r: dict[str, Any] | None) -> str:
 
 def format_kind(summary: dict[str, Any]) -> str:
     """Markdown table of one kind: attribution, named, extra, coverage per parameter."""
-    head = ("| injected | trials | first accepted = injected | named anywhere | extra effects "
-            "| 95 % interval covers the truth |\n|---|---|---|---|---|---|")  # fmt: skip
+    head = ("| injected | trials | errors (not scored) | first accepted = injected "
+            "| named anywhere | extra effects | 95 % interval covers the truth |\n"
+            "|---|---|---|---|---|---|---|")  # fmt: skip
     lines = [head]
     for eff, r in summary["effects"].items():
         cov = "; ".join(f"{p} {_pct(c)}" for p, c in r["coverage"].items()) or "-"
@@ -341,13 +370,15 @@ def format_kind(summary: dict[str, Any]) -> str:
             cov += (
                 " (no interval: " + ", ".join(f"{p} {k}" for p, k in r["no_interval"].items()) + ")"
             )
-        lines.append(f"| {eff} | {r['n']} | {_pct(r['attributed'])} | {_pct(r['named'])} | "
-                     f"{_pct(r['extra'])} | {cov} |")  # fmt: skip
+        lines.append(f"| {eff} | {r['n']} | {r.get('errors', 0)} | {_pct(r['attributed'])} | "
+                     f"{_pct(r['named'])} | {_pct(r['extra'])} | {cov} |")  # fmt: skip
     nl = summary["nulls"]
-    if nl["n"]:
+    if nl["n"] or nl.get("errors"):
         named = ", ".join(f"{e} {k}" for e, k in sorted(nl["effects_named"].items())) or "-"
-        lines.append(f"| nothing (false positives) | {nl['n']} | {nl['false_positives']} of "
-                     f"{nl['n']}, upper bound {nl['upper95']:.1%} | {named} | - | - |")  # fmt: skip
+        ub = f"{nl['upper95']:.1%}" if nl.get("upper95") is not None else "-"
+        lines.append(f"| nothing (false positives) | {nl['n']} | {nl.get('errors', 0)} | "
+                     f"{nl['false_positives']} of {nl['n']}, upper bound {ub} | {named} | - "
+                     "| - |")  # fmt: skip
     return "\n".join(lines)
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -385,6 +386,61 @@ def test_scoring_attribution_coverage_false_positives_and_validation():
     assert v == {"accepted_steps": 7, "held_out": 3, "worse": 1, "not_held_out": 4}
     assert "drift" in bi.format_kind(s) and "| nothing |" in bi.format_confusion(s)
     json.dumps(s)  # JSON-ready
+
+
+def test_errored_trials_are_not_scored_and_are_reported():
+    """A crashed null is not a clean null: it leaves n, counts in errors, and the table says
+    so (the reviewer's 300 crashed nulls scored 0 of 300)."""
+    FO = "forced_oscillation"
+    outs = [bi.Outcome(bi.Trial(FO, None, i), [], {}, False, 0.1, 0.1, {}, "RuntimeError: boom")
+            for i in range(300)]  # fmt: skip
+    outs += [_outcome(FO, None, [], seed=400)]
+    outs += [bi.Outcome(bi.Trial(FO, "drift", 500), [], {"rate_per_s": 1.0}, False, 0.1, 0.1,
+                        {}, "ValueError: x")]  # fmt: skip
+    outs += [_outcome(FO, "drift", [], {"rate_per_s": 1.0}, 501)]
+    s = bi.summarize(outs, FO)
+    nl = s["nulls"]
+    assert nl["n"] == 1 and nl["errors"] == 300 and nl["false_positives"] == 0
+    assert nl["upper95"] == pytest.approx(0.95)
+    d = s["effects"]["drift"]
+    assert d["n"] == 1 and d["errors"] == 1 and d["attributed"]["n"] == 1
+    assert s["trials"] == 303 and s["scored"] == 2 and s["errored"] == 301
+    text = bi.format_kind(s)
+    assert "| drift | 1 | 1 |" in text and "| nothing (false positives) | 1 | 300 |" in text
+    # only crashed nulls: the null row still shows, with no bound
+    s2 = bi.summarize(outs[:300], FO)
+    assert s2["nulls"]["n"] == 0 and "| nothing (false positives) | 0 | 300 |" in bi.format_kind(s2)
+
+
+def test_coverage_uses_the_step_that_reports_each_parameter():
+    """Added mass: c_j on CMY is the first naming step, c_m on CZ the second; each truth is
+    scored against the step that reports it."""
+    st = [
+        ("added_mass", "CMY", "theta", {"c_j": 0.6}, {"c_j": [0.5, 0.7]}, None, None),
+        ("added_mass", "CZ", "z", {"c_m": 1.7}, {"c_m": [1.6, 1.8]}, None, None),
+    ]
+    o = _outcome("forced_oscillation", "added_mass", st, {"c_m": 1.7, "c_j": 0.6}, 1)
+    cov = bi.summarize([o], "forced_oscillation")["effects"]["added_mass"]["coverage"]
+    assert cov["c_j"]["k"] == 1 and cov["c_j"]["n"] == 1
+    assert cov["c_m"]["k"] == 1 and cov["c_m"]["n"] == 1
+
+
+def test_trial_seeds_do_not_depend_on_the_vocabulary(monkeypatch):
+    """Seeds come from the names (CRC-32), so an effect added to (or removed from) a kind's
+    vocabulary leaves every other effect's trials as they were; no collisions today."""
+    before = bi.trials(per_effect=3, nulls=2)
+    vt = dict(ind.EFFECTS_BY_KIND["vehicle_test"])
+    vt["aaa_new_effect"] = (0.0, 1.0, "x", "r")
+    monkeypatch.setitem(bi.EFFECTS_BY_KIND, "vehicle_test", vt)
+    after = bi.trials(per_effect=3, nulls=2)
+    assert set(before) <= set(after)
+    assert len(after) == len(before) + 3
+    assert bi.effect_seed0("vehicle_test", "sensor_bias") == 1_000_000 + 10_000 * (
+        1 + zlib.crc32(b"vehicle_test/sensor_bias") % 99_991
+    )
+    for kind, effs in ind.EFFECTS_BY_KIND.items():
+        s0 = sorted(bi.effect_seed0(kind, e) for e in effs)
+        assert all(b - a >= 10_000 for a, b in zip(s0, s0[1:], strict=False)), kind
 
 
 def test_clopper_pearson_bounds():
