@@ -120,19 +120,45 @@ def command_timings(repeats: int) -> list[tuple[str, float]]:
     return out
 
 
-def _parse_counts(text: str | None) -> dict[str, int] | int | None:
+def _parse_counts(text: str | None, option: str = "--nulls") -> dict[str, int] | int | None:
     """``N`` (every kind) or ``vehicle_test=60,forced_oscillation=300`` (abbreviations vt, fo,
-    lt allowed)."""
+    lt allowed). A count that is not a whole number >= 0, or an unknown kind: ValueError
+    naming the option, the value and what is allowed."""
     if text is None:
         return None
     abbrev = {"vt": "vehicle_test", "fo": "forced_oscillation", "lt": "load_time_series"}
+    kinds = set(abbrev.values())
+
+    def count(v: str, what: str) -> int:
+        try:
+            n = int(v)
+        except ValueError:
+            n = -1
+        if n < 0:
+            raise ValueError(f"{option}: {what} {v.strip()!r} is not a count: allowed a whole "
+                             "number >= 0")  # fmt: skip
+        return n
+
     if "=" not in text:
-        return int(text)
+        return count(text, "value")
     out = {}
     for part in text.split(","):
-        k, v = part.split("=")
-        out[abbrev.get(k.strip(), k.strip())] = int(v)
+        k, _, v = part.partition("=")
+        kind = abbrev.get(k.strip(), k.strip())
+        if kind not in kinds:
+            raise ValueError(f"{option}: unknown data kind {k.strip()!r}: allowed "
+                             f"{sorted(kinds | set(abbrev))}")  # fmt: skip
+        out[kind] = count(v, f"count for {kind}")
     return out
+
+
+def _worse_text(va: dict) -> str:
+    """'worse on validation N', or 'n/a (0 held out)' when no step had a held-out value."""
+    return f"{va['worse']}" if va.get("held_out") else "n/a (0 held out)"
+
+
+def _fmt(x: float | None, spec: str, missing: str = "-") -> str:
+    return missing if x is None else format(x, spec)
 
 
 def independent(args: argparse.Namespace) -> None:
@@ -141,8 +167,8 @@ def independent(args: argparse.Namespace) -> None:
     kinds = tuple(args.kinds.split(",")) if args.kinds else bi.KINDS
     abbrev = {"vt": "vehicle_test", "fo": "forced_oscillation", "lt": "load_time_series"}
     kinds = tuple(abbrev.get(k, k) for k in kinds)
-    per_effect = _parse_counts(args.per_effect)
-    nulls = _parse_counts(args.nulls)
+    per_effect = _parse_counts(args.per_effect, "--per-effect")
+    nulls = _parse_counts(args.nulls, "--nulls")
     if args.quick:
         per_effect = 2 if per_effect is None else per_effect
         nulls = 6 if nulls is None else nulls
@@ -163,7 +189,15 @@ def independent(args: argparse.Namespace) -> None:
                 for k in kinds
                 for n_eff in [len(bi.EFFECTS_BY_KIND[k])]
             ),
-            "per_effect": {k: sum(1 for t in tl if t.kind == k and t.effect) for k in kinds},
+            # effect trials in all (every effect together) per kind; the per-effect design
+            # is per_effect_design
+            "effect_trials": {k: sum(1 for t in tl if t.kind == k and t.effect) for k in kinds},
+            "per_effect_design": {
+                k: per_effect
+                if isinstance(per_effect, int)
+                else (per_effect or {}).get(k, bi.PER_EFFECT[k])
+                for k in kinds
+            },
             "nulls": {k: sum(1 for t in tl if t.kind == k and t.effect is None) for k in kinds},
             "workers": workers,
         },
@@ -171,29 +205,47 @@ def independent(args: argparse.Namespace) -> None:
         "kinds": {},
     }
     for kind in kinds:
-        summ = bi.summarize(out, kind)
-        figures["kinds"][kind] = summ
-        nl, va, sm = summ["nulls"], summ["validation"], summ["seconds_median"]
-        print(f"\n### {kind} (independent generator)\n")
-        print(bi.format_kind(summ))
-        print()
-        print(bi.format_confusion(summ))
-        print(f"\nnulls: {nl['false_positives']} of {nl['n']} add an effect (one-sided 95 % "
-              f"upper bound {nl['upper95']:.1%}); accepted steps {va['accepted_steps']}, "
-              f"held out {va['held_out']}, worse on validation {va['worse']}; median per "
-              f"trial: identify {sm['identify']:.2f} s, "
-              f"generate {sm['generate']:.2f} s")  # fmt: skip
-        if summ["errors"]:
-            print("errors:", *summ["errors"], sep="\n  ")
+        figures["kinds"][kind] = bi.summarize(out, kind)
+    # the raw record and the figures first: nothing printed below can lose a finished run
     if args.trials_out:
         import json
 
         from aerohandling.core.files import atomic_write_text
 
         atomic_write_text(Path(args.trials_out), json.dumps(bi.outcome_rows(out), default=float))
+        print(f"wrote every trial to {args.trials_out}")
     if not args.no_record:
         record("independent", figures, load0, path=IDENTIFICATION)
         print(f"recorded section 'independent' in {IDENTIFICATION}")
+    errored = 0
+    for kind in kinds:
+        summ = figures["kinds"][kind]
+        errored += summ["errored"]
+        print(summary_text(kind, summ))
+    if errored:
+        raise SystemExit(
+            f"ERROR: {errored} of {len(tl)} independent trials raised in "
+            "identify (not scored; listed above, every one in --trials-out)"
+        )
+
+
+def summary_text(kind: str, summ: dict) -> str:
+    """The printed tables and one-line summary of one kind (any count may be 0 or None)."""
+    from aerohandling.identification import bench_independent as bi
+
+    nl, va, sm = summ["nulls"], summ["validation"], summ["seconds_median"]
+    lines = [f"\n### {kind} (independent generator)\n", bi.format_kind(summ), "",
+             bi.format_confusion(summ)]  # fmt: skip
+    lines.append(
+        f"\nnulls: {nl['false_positives']} of {nl['n']} add an effect (one-sided 95 % "
+        f"upper bound {_fmt(nl['upper95'], '.1%')}); accepted steps {va['accepted_steps']}, "
+        f"held out {va['held_out']}, worse on validation {_worse_text(va)}; median per "
+        f"trial: identify {_fmt(sm['identify'], '.2f')} s, "
+        f"generate {_fmt(sm['generate'], '.2f')} s; errored trials {summ.get('errored', 0)}"
+    )
+    if summ["errors"]:
+        lines.append("\n  ".join(["errors:", *summ["errors"]]))
+    return "\n".join(lines)
 
 
 def main() -> None:
@@ -214,6 +266,11 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3, help="runs of each whole command")
     ap.add_argument("--timings-only", action="store_true", help="no detection benchmark")
     args = ap.parse_args()
+    for opt in ("nulls", "per_effect"):
+        try:
+            _parse_counts(getattr(args, opt), "--" + opt.replace("_", "-"))
+        except ValueError as err:
+            ap.error(str(err))
     if args.independent:
         load0 = os.getloadavg()
         cmd = command_timings(args.repeats)

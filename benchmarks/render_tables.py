@@ -77,6 +77,11 @@ class RenderError(ValueError):
     """A marker or a results file the renderer cannot use; the message names file and marker."""
 
 
+class MissingSection(LookupError):
+    """A table's part of a recorded section is not there (yet): rendered as "Not measured
+    yet". Only this is caught; any other error of a renderer is a bug and propagates."""
+
+
 def num(v: Any, digits: int = 3) -> str:
     """A figure to ``digits`` significant digits ("-" when absent or not finite)."""
     if v is None or isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -335,17 +340,18 @@ def _ident_independent(kind: str) -> Callable[[dict], str]:
 
         summ = _get(sec, "kinds", kind)
         if not isinstance(summ, dict):
-            raise KeyError(kind)
+            raise MissingSection(kind)
         nl, va, sm = summ["nulls"], summ["validation"], summ["seconds_median"]
         d = sec.get("design") or {}
         size = "reduced" if d.get("reduced") or d.get("quick") else "full"
         ub = f"{nl['upper95']:.1%}" if nl.get("upper95") is not None else "-"
+        worse = va["worse"] if va.get("held_out") else "n/a (0 held out)"
         tail = (
             f"{summ['trials']} trials ({size} design), {d.get('workers', '-')} workers. "
             f"False positives: {nl['false_positives']} of {nl['n']} nulls add an effect "
             f"(one-sided 95 % Clopper-Pearson upper bound {ub}). Accepted steps: "
             f"{va['accepted_steps']}, with a held-out value {va['held_out']}, worse on the "
-            f"held-out free run {va['worse']}, not held out {va['not_held_out']}. Median wall "
+            f"held-out free run {worse}, not held out {va['not_held_out']}. Median wall "
             f"time per trial: identify {num(sm.get('identify'))} s, generate "
             f"{num(sm.get('generate'))} s."
         )
@@ -360,7 +366,7 @@ def _ident_synth(kind: str) -> Callable[[dict], str]:
 
         rows = _get(sec, "kinds", kind)
         if not isinstance(rows, dict):
-            raise KeyError(kind)
+            raise MissingSection(kind)
         return format_table(rows) + "\n\n" + format_confusion(rows)
 
     return table
@@ -436,7 +442,7 @@ def render_marker(
             return _missing(section, name)
         try:
             body = fn(sec)
-        except KeyError:
+        except MissingSection:
             return _missing(section, name)
         return body + "\n\n" + _caption(section, sec)
     if name not in TABLES:

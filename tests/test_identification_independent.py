@@ -526,10 +526,88 @@ def test_identification_tables_render_from_their_json(tmp_path):
     assert res.returncode == 0, res.stderr
     text = doc.read_text()
     assert "old" not in text
-    assert "| nothing (false positives) | 4 | 0 of 4, upper bound 52.7% |" in text
+    assert "| nothing (false positives) | 4 | 0 | 0 of 4, upper bound 52.7% |" in text
+    assert "worse on the held-out free run n/a (0 held out)" in text  # no step held out
     assert "upper bound 52.7%" in text and "(reduced design)" in text
     assert "| `aerohandling identify x --model qum` | 12.3 s |" in text
     # a kind not recorded yet says so
     assert "table `ident_independent_vehicle_test`" in text
     check = subprocess.run([*args, "--check"], capture_output=True, text=True, check=False)
     assert check.returncode == 0
+
+
+def test_renderer_bug_is_not_hidden_as_not_measured(monkeypatch):
+    """Only a missing section reads "Not measured yet"; a renderer's own KeyError raises."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("rt", ROOT / "benchmarks" / "render_tables.py")
+    rt = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rt)
+    sec = {"kinds": {}}
+    out = rt.render_marker("ident_independent_vehicle_test", {}, None, True, {"independent": sec})
+    assert "Not measured yet" in out
+    broken = {"kinds": {"vehicle_test": {"nulls": {}}}}  # a summary without its keys
+    with pytest.raises(KeyError):
+        rt.render_marker("ident_independent_vehicle_test", {}, None, True,
+                         {"independent": broken})  # fmt: skip
+
+
+def _bench_module(monkeypatch, tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "bench_ident_cli", ROOT / "benchmarks" / "bench_identification.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    monkeypatch.setattr(mod, "IDENTIFICATION", tmp_path / "ident.json")
+    return mod
+
+
+def _args(tmp_path, **kw):
+    import argparse
+
+    d = {"kinds": "fo", "per_effect": "0", "nulls": "0", "quick": False, "workers": 1,
+         "trials_out": str(tmp_path / "trials.json"), "no_record": False}  # fmt: skip
+    d.update(kw)
+    return argparse.Namespace(**d)
+
+
+def test_cli_with_no_trials_records_and_prints(monkeypatch, tmp_path, capsys):
+    """0 nulls, 0 effect trials: no crash on the None figures; record and trial file
+    written; the design says effect_trials (a total), per_effect_design (per effect)."""
+    mod = _bench_module(monkeypatch, tmp_path)
+    mod.independent(_args(tmp_path))
+    rec = json.loads((tmp_path / "ident.json").read_text())["independent"]
+    assert rec["design"]["effect_trials"] == {"forced_oscillation": 0}
+    assert rec["design"]["per_effect_design"] == {"forced_oscillation": 0}
+    assert "per_effect" not in rec["design"]
+    assert json.loads((tmp_path / "trials.json").read_text()) == []
+    out = capsys.readouterr().out
+    assert "upper bound -" in out and "worse on validation n/a (0 held out)" in out
+
+
+def test_cli_exits_loud_when_a_trial_errored(monkeypatch, tmp_path):
+    mod = _bench_module(monkeypatch, tmp_path)
+    boom = bi.Outcome(bi.Trial("forced_oscillation", None, 5), [], {}, False, 0.1, 0.1, {},
+                      "RuntimeError: boom")  # fmt: skip
+    monkeypatch.setattr(bi, "run", lambda tl, workers=None: [boom])
+    with pytest.raises(SystemExit, match="ERROR: 1 of 1 independent trials raised"):
+        mod.independent(_args(tmp_path, nulls="1"))
+    # written before the exit
+    assert json.loads((tmp_path / "trials.json").read_text())[0]["error"] == "RuntimeError: boom"
+    rec = json.loads((tmp_path / "ident.json").read_text())["independent"]
+    assert rec["kinds"]["forced_oscillation"]["nulls"] == {
+        **rec["kinds"]["forced_oscillation"]["nulls"],
+        "n": 0,
+        "errors": 1,
+    }
+
+
+@pytest.mark.parametrize("text", ["-1", "fo=-3", "fo=x", "wind=3"])
+def test_negative_or_bad_counts_are_refused(monkeypatch, tmp_path, text):
+    mod = _bench_module(monkeypatch, tmp_path)
+    with pytest.raises(ValueError, match="--nulls: .*allowed"):
+        mod._parse_counts(text, "--nulls")
+    assert mod._parse_counts("vt=2,fo=0", "--nulls") == {"vehicle_test": 2,
+                                                         "forced_oscillation": 0}  # fmt: skip
