@@ -14,6 +14,7 @@ import aerohandling.envs  # noqa: F401  (registers the env)
 from aerohandling.core.config import ConfigError
 from aerohandling.vehicle import load_vehicle
 from aerohandling.vehicle.export import vehicle_yaml, write_vehicle_yaml
+from aerohandling.vehicle.params import DEFAULT_VEHICLE
 from aerohandling.vehicle.single_track import SingleTrackParams
 
 IDENT = SingleTrackParams(
@@ -101,3 +102,18 @@ def test_exported_vehicle_drives_the_lane_keep_env(tmp_path):
         obs2, *_ = env2.step(np.array([0.3 * np.sin(0.1 * k)], np.float32))
     env2.close()
     assert not np.allclose(obs, obs2)
+
+
+def test_aero_reference_point_is_mid_wheelbase_forward_positive():
+    """ref_point_x is the reference point minus the CG, x forward (params.AeroBody): the
+    template's car (a 1.05, L 2.62) exports its own -0.26 m, and the template's text says
+    what the value is."""
+    vp = load_vehicle(DEFAULT_VEHICLE)
+    p = SingleTrackParams.from_vehicle(vp)
+    d = yaml.safe_load(vehicle_yaml(p, mass=vp.chassis.mass.value, name="x", source="self"))
+    assert vp.aero.ref_point_x.value == pytest.approx(-0.26)
+    assert d["aero"]["ref_point_x"]["value"] == pytest.approx(vp.aero.ref_point_x.value)
+    assert d["aero"]["ref_point_x"]["value"] == pytest.approx((p.a - p.b) / 2)
+    assert "(a - b)/2" in vp.aero.ref_point_x.source and "(a+b)/2 - a" not in (
+        vp.aero.ref_point_x.source
+    )

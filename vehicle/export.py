@@ -122,8 +122,10 @@ def vehicle_yaml(
     put("ride", "cg_to_rear_axle", p.b, "m")
     put("chassis", "yaw_inertia", p.k2 * m, "kg m^2")
     doc["aero"]["ref_point_x"] = {
-        "value": 0.5 * p.wheelbase - p.a, "unit": "m",
-        "source": "derived: mid-wheelbase (a+b)/2 - a of the identified geometry",
+        # reference point minus CG, forward + (params.AeroBody): the front axle is at +a,
+        # the rear at -b, so mid-wheelbase is at (a - b)/2 = a - L/2
+        "value": p.a - 0.5 * p.wheelbase, "unit": "m",
+        "source": "derived: mid-wheelbase (a - b)/2 = a - L/2 of the identified geometry",
     }  # fmt: skip
     if p.relaxation_length > 0:
         put("tyres", "relaxation_length", p.relaxation_length, "m")

@@ -73,7 +73,7 @@ aero:
   length: {value: 4.226, unit: m, source: "seed §3.1"}
   frontal_area: {value: 2.126, unit: m^2, source: "seed §3.1"}
   air_density: {value: 1.204, unit: kg/m^3, source: "ISA air at 20 degC, sea level"}
-  ref_point_x: {value: -0.26, unit: m, source: "derived: mid-wheelbase (a+b)/2 - a"}
+  ref_point_x: {value: -0.26, unit: m, source: "derived: mid-wheelbase (a - b)/2 = a - L/2 (front axle +a, rear -b from the CG)"}
   ref_point_z: {value: -0.55, unit: m, source: "derived: ground plane, -cg_height"}
   drag_coefficient: {value: 0.30, unit: "1", estimate: true, note: "typical hatchback; seed gives no value"}
   lift_coefficient: {value: 0.10, unit: "1", estimate: true, note: "typical hatchback; seed gives no value"}
