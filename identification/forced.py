@@ -216,7 +216,6 @@ class ForcedOscillationData:
                 for inp in INPUTS:
                     c0, Xk = harmonic_fit(run, q[inp], K_IN)
                     run.X[inp] = np.r_[c0, Xk]
-                full_Y = {c: harmonic_fit(run, v, K_IN)[1] for c, v in y.items()}
                 m_est = run.n - int(round(holdout * run.n))
                 if holdout > 0 and m_est * run.f_hz / self.fs >= 1.5 and m_est < run.n:
                     val = FORun(
@@ -228,8 +227,11 @@ class ForcedOscillationData:
                         {c: v[m_est:] for c, v in y.items()},
                         {k: v[m_est:] for k, v in q.items()},
                         dict(run.X),
-                        full_Y,
                     )
+                    # the outputs' harmonics (the coupling column's other channel) from the
+                    # held-out block alone: no estimation sample reaches the validation
+                    for c, v in val.y.items():
+                        val.Y[c] = harmonic_fit(val, v, K_IN)[1]
                     run = FORun(
                         rid,
                         run.motion,

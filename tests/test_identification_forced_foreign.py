@@ -291,3 +291,33 @@ def test_load_series_drift_is_extrapolated_on_the_held_out_block():
     assert lo < 0.002 < hi
     # the held-out block continues the estimation part's line: the drift lowers its error
     assert s["validation_nrmse_after"] < s["validation_nrmse_before"]
+
+
+def test_held_out_output_harmonics_come_from_the_held_out_block_only():
+    """The coupling column of the validation prediction uses the other channel's output
+    harmonics: they must be fitted on the held-out block, so changing the estimation samples
+    of an output leaves the held-out block's harmonics exactly as they were."""
+    from dataclasses import replace as dc_replace
+
+    from aerohandling.identification.forced import K_IN, ForcedOscillationData, harmonic_fit
+
+    b, _ = foreign_bundle(seed=2)
+    d0 = ForcedOscillationData(b)
+    runs = {}
+    for rid, r in b.runs.items():
+        sig = dict(r.signals)
+        if r.meta["f_hz"] > 0:  # a big forcing-frequency sine in the estimation part only
+            m_est = r.t.size - int(round(0.2 * r.t.size))
+            extra = np.zeros(r.t.size)
+            extra[:m_est] = 0.05 * np.sin(2 * np.pi * r.meta["f_hz"] * r.t[:m_est])
+            sig["CMY"] = sig["CMY"] + extra
+        runs[rid] = dc_replace(r, signals=sig)
+    d1 = ForcedOscillationData(dc_replace(b, runs=runs))
+    assert d0.val_runs and sorted(d0.val_runs) == sorted(d1.val_runs)
+    for i, v0 in d0.val_runs.items():
+        v1 = d1.val_runs[i]
+        for c in ("CZ", "CMY"):
+            np.testing.assert_array_equal(v0.Y[c], v1.Y[c])
+            np.testing.assert_allclose(v0.Y[c], harmonic_fit(v0, v0.y[c], K_IN)[1])
+        # while the estimation part did change
+        assert np.max(np.abs(d0.runs[i].Y["CMY"] - d1.runs[i].Y["CMY"])) > 0.01
