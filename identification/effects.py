@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -261,13 +262,22 @@ def periodic_column(t: np.ndarray, term: Term, pname: str, run_index: int) -> np
     return np.cos(w * t) if pname.startswith("a_") else np.sin(w * t)
 
 
-def periodic_report(fit: ChannelFit, ti: int) -> dict[str, float]:
+def periodic_report(
+    fit: ChannelFit, ti: int, times: Sequence[np.ndarray] | None = None
+) -> dict[str, float]:
     """Reported ``periodic_disturbance``: its frequency (Hz) and rms over runs of the line's
-    amplitude sqrt(a_i^2 + b_i^2) (channel units)."""
+    amplitude sqrt(a_i^2 + b_i^2) (channel units). With ``times`` (each run's time, s) the
+    frequency is the one refined on the whitened criterion (:func:`refine_line`, the
+    centre of :func:`periodic_intervals`), ``f_hz_searched`` the held grid value."""
     vals = fit.term_values(ti)
     a = np.array([vals[k] for k in vals if k.startswith("a_")])
     b = np.array([vals[k] for k in vals if k.startswith("b_")])
-    return {"f_hz": fit.terms[ti].get("f_hz"), "amplitude": _line_amplitude(fit, ti, a, b)}
+    f0 = fit.terms[ti].get("f_hz")
+    out = {"f_hz": f0, "amplitude": _line_amplitude(fit, ti, a, b)}
+    if times is not None:
+        out = {"f_hz": refine_line(fit, ti, times)["f_hz"], "f_hz_searched": f0,
+               "amplitude": out["amplitude"]}  # fmt: skip
+    return out
 
 
 def _line_amplitude(fit: ChannelFit, ti: int, a: np.ndarray, b: np.ndarray) -> float:
@@ -282,13 +292,94 @@ def _line_amplitude(fit: ChannelFit, ti: int, a: np.ndarray, b: np.ndarray) -> f
     return float(np.sqrt(max(m2, 0.0)))
 
 
+def refine_line(
+    fit: ChannelFit, ti: int, times: Sequence[np.ndarray], steps: int = 6
+) -> dict[str, Any]:
+    """The ``periodic_disturbance`` frequency refined on the fit's own WHITENED criterion.
+
+    The frequency was searched on a 0.1 / T grid on the unwhitened model-free residual and
+    then held; that leaves up to 0.05 / T of grid error and the pull of coloured noise, both
+    larger than the line's standard error on a strong line. Here the line (shared f, per-run
+    cosine and sine amplitudes) is put back into the fit's residual and re-fitted by
+    variable projection with Gauss-Newton steps in f (the rest of the model and the
+    whitening filter held at the fit; each step halved until the whitened RSS falls, at
+    most 0.2 / T). Returns ``f_hz``, ``a``, ``b`` (per run), the whitened ``info`` of f
+    (sum over runs of ||(I - P_i) W d/df||^2) and ``rss`` / ``rss0`` (whitened, after /
+    before). ``times``: the time (s) of each run, in the fit's run order."""
+    vals = fit.term_values(ti)
+    f0 = float(fit.terms[ti].get("f_hz"))
+    # a fit of the estimation part (a candidate of the held-out loop) has the leading block
+    # of each run: its time is the leading part of the run's
+    times = [t[: e.size] for t, e in zip(times, fit.residual, strict=True)]
+    n_runs = len(times)
+    a0 = np.array([vals.get(f"a_{i}", 0.0) for i in range(n_runs)])
+    b0 = np.array([vals.get(f"b_{i}", 0.0) for i in range(n_runs)])
+    w0 = 2 * np.pi * f0
+    # the residual with the fitted line added back: what the line must explain
+    ys = [e + a0[i] * np.cos(w0 * t) + b0[i] * np.sin(w0 * t)
+          for i, (t, e) in enumerate(zip(times, fit.residual, strict=True))]  # fmt: skip
+    wy = fit.noise.whiten_all(ys)
+    T = max(float(t[-1] - t[0]) for t in times)
+    max_step = 0.2 / max(T, 1e-9)
+
+    def evaluate(f: float):
+        w = 2 * np.pi * f
+        wc = fit.noise.whiten_all([np.cos(w * t) for t in times])
+        ws = fit.noise.whiten_all([np.sin(w * t) for t in times])
+        a, b, res, Bs = np.zeros(n_runs), np.zeros(n_runs), [], []
+        rss = 0.0
+        for i in range(n_runs):
+            B = np.column_stack([wc[i], ws[i]])
+            c = np.linalg.lstsq(B, wy[i], rcond=None)[0]
+            a[i], b[i] = c
+            r = wy[i] - B @ c
+            res.append(r)
+            Bs.append(B)
+            rss += float(r @ r)
+        # the derivative column of a cos + b sin in f, whitened, projected off cos and sin
+        d = fit.noise.whiten_all(
+            [
+                2 * np.pi * t * (-a[i] * np.sin(w * t) + b[i] * np.cos(w * t))
+                for i, t in enumerate(times)
+            ]  # fmt: skip
+        )
+        g = info = 0.0
+        for i in range(n_runs):
+            B = Bs[i]
+            dp = d[i] - B @ np.linalg.lstsq(B, d[i], rcond=None)[0]
+            info += float(dp @ dp)
+            g += float(dp @ res[i])
+        return rss, a, b, g, info
+
+    f = f0
+    rss, a, b, g, info = evaluate(f)
+    rss0 = rss
+    for _ in range(steps):
+        if not info > 0:
+            break
+        step = float(np.clip(g / info, -max_step, max_step))
+        for _half in range(6):
+            cand = evaluate(f + step)
+            if cand[0] < rss:
+                f += step
+                rss, a, b, g, info = cand
+                break
+            step *= 0.5
+        else:
+            break
+        if abs(step) < 1e-6 / max(T, 1e-9):
+            break
+    return {"f_hz": f, "a": a, "b": b, "info": info, "rss": rss, "rss0": rss0}
+
+
 def periodic_intervals(
     fit: ChannelFit, ti: int, times: Sequence[np.ndarray]
 ) -> dict[str, list[float]]:
     """95 % intervals of the reported ``periodic_disturbance`` (:func:`periodic_report`).
 
     ``amplitude``: delta method from the fit's covariance of the per-run amplitudes.
-    ``f_hz`` (searched, then held): the Gauss-Newton standard error of a frequency shared by
+    ``f_hz``: centred at the frequency refined on the whitened criterion
+    (:func:`refine_line`), with the Gauss-Newton standard error of a frequency shared by
     the runs, s^2 / sum_i ||(I - P_i) W d/df (a_i cos + b_i sin)||^2 with W the fit's
     whitening filter and P_i the projection on run i's whitened cosine and sine (the
     amplitudes are refitted with the frequency), s^2 the whitened residual variance.
@@ -296,7 +387,6 @@ def periodic_intervals(
     from .core import Z95
 
     vals = fit.term_values(ti)
-    f0 = float(fit.terms[ti].get("f_hz"))
     n_runs = len(times)
     a = np.array([vals.get(f"a_{i}", 0.0) for i in range(n_runs)])
     b = np.array([vals.get(f"b_{i}", 0.0) for i in range(n_runs)])
@@ -305,25 +395,12 @@ def periodic_intervals(
     idx += [fit.names.index((ti, f"b_{i}")) for i in range(n_runs)]
     g = np.r_[a, b] / max(n_runs * A, 1e-300)
     sa = float(np.sqrt(max(g @ fit.cov[np.ix_(idx, idx)] @ g, 0.0)))
-    w = 2 * np.pi * f0
-    cols, cs, sn = [], [], []
-    for i, t in enumerate(times):
-        c, s_ = np.cos(w * t), np.sin(w * t)
-        cols.append(2 * np.pi * t * (-a[i] * s_ + b[i] * c))
-        cs.append(c)
-        sn.append(s_)
-    wc = fit.noise.whiten_all(cols)
-    wcs = fit.noise.whiten_all(cs)
-    wsn = fit.noise.whiten_all(sn)
-    info = 0.0
-    for j, cos_w, sin_w in zip(wc, wcs, wsn, strict=True):
-        B = np.column_stack([cos_w, sin_w])
-        r = j - B @ np.linalg.lstsq(B, j, rcond=None)[0]
-        info += float(r @ r)
-    s2 = fit.rss / max(fit.n, 1)
+    ref = refine_line(fit, ti, times)
+    f1, info = ref["f_hz"], ref["info"]
+    s2 = (fit.rss - ref["rss0"] + ref["rss"]) / max(fit.n, 1)
     sf = float(np.sqrt(s2 / info)) if info > 0 else float("inf")
     return {
-        "f_hz": [f0 - Z95 * sf, f0 + Z95 * sf],
+        "f_hz": [f1 - Z95 * sf, f1 + Z95 * sf],
         "amplitude": [A - Z95 * sa, A + Z95 * sa],
     }
 
@@ -363,6 +440,14 @@ def resonance_term(
     if floor:
         params.append(Param("ratio", 5.0, 1.0, 200.0, False, (5.0,)))
     return Term("sensor_resonance", channel, "", tuple(params), primary=None, noise=True)
+
+
+def damping_at_lower_bound(fit: ChannelFit, ti: int, rel: float = 0.1) -> bool:
+    """Does the fitted resonance's damping ratio sit at (within ``rel`` of) the lower bound
+    of its range? Then the data ask for a narrower peak than any mode allowed: a line
+    (``periodic_disturbance``, e.g. mains hum), not a resonance."""
+    zeta = next(p for p in fit.terms[ti].params if p.name == "zeta")
+    return bool(fit.term_values(ti)["zeta"] <= zeta.lower * (1.0 + rel))
 
 
 def resonant(fit: ChannelFit, ti: int) -> bool:

@@ -49,6 +49,7 @@ from .effects import (
     NOISE_SHAPE,
     band_term,
     coupling_term,
+    damping_at_lower_bound,
     drift_column,
     drift_term,
     effects_for,
@@ -1145,6 +1146,11 @@ class ForcedChannel(ChannelProblem):
                 return False, "resonance frequency not bounded below Nyquist"
             if not resonant(fit, ti):
                 return False, "damping not distinctly resonant"
+            if damping_at_lower_bound(fit, ti):
+                return False, (
+                    f"damping zeta = {v['zeta']:.3g} at the lower bound of its range: a line "
+                    "(periodic_disturbance), not a resonance"
+                )
         elif t.effect == "coloured_disturbance":
             lo, hi = fit.ci95(ti, "fn_hz")
             if not (lo > 0 and hi < 0.5 * self.fs):
@@ -1290,7 +1296,7 @@ class ForcedSession:
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
             times = [r.t for r in self.data.runs]
-            return periodic_report(fit, ti), periodic_intervals(fit, ti, times)
+            return periodic_report(fit, ti, times), periodic_intervals(fit, ti, times)
         cis = {n: list(fit.ci95(ti, n)) for n in vals}
         if t.effect == "added_mass" and id(fit) in getattr(self, "_final_ids", ()):
             # near-tie alternatives of a step on this channel: the final interval spans the

@@ -43,6 +43,7 @@ from .effects import (
     NOISE_SHAPE,
     band_term,
     coupling_term,
+    damping_at_lower_bound,
     drift_column,
     drift_term,
     effects_for,
@@ -427,6 +428,11 @@ class LoadChannel(ChannelProblem):
                 return False, "band narrower than the records resolve: a line, not a band"
         if t.effect == "sensor_resonance" and not resonant(fit, ti):
             return False, "damping not distinctly resonant"
+        if t.effect == "sensor_resonance" and damping_at_lower_bound(fit, ti):
+            return False, (
+                f"damping zeta = {v['zeta']:.3g} at the lower bound of its range: a line "
+                "(periodic_disturbance), not a resonance"
+            )
         if t.effect == "offset":
             p = joint_wald_p(fit, ti)
             if not p < ALPHA:
@@ -492,7 +498,7 @@ class LoadSession:
         vals = fit.term_values(ti)
         if t.effect == "periodic_disturbance":
             times = [r.t for r in self.data.runs]
-            return periodic_report(fit, ti), periodic_intervals(fit, ti, times)
+            return periodic_report(fit, ti, times), periodic_intervals(fit, ti, times)
         if t.effect == "offset":
             # the largest shift, with the interval of that run's shift (sign folded)
             names = list(vals)
