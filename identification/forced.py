@@ -1672,7 +1672,7 @@ INPUT_LABEL = {"z": ("z/L", "[-]"), "theta": ("theta", "[rad]")}  # the model's 
 
 
 def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
-    from aerohandling.core.report import figure, new_figure
+    from aerohandling.core.report import figure, grid_figure
 
     from .report import plot_residual_acf, plot_residual_ccf
     from .stats import pooled_psd
@@ -1690,8 +1690,7 @@ def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
     chans = ", ".join(p.channel for p in session.problems)
 
     # 1. fits: a few cycles of the highest-frequency run of each motion
-    fig = new_figure(10, 6.4)
-    axes = fig.subplots(2, 2, squeeze=False)
+    fig, axes = grid_figure(10, 6.4, 2, 2)
     for col, motion in enumerate(("heave", "pitch")):
         idx = motion_runs(d, motion)
         if not idx:
@@ -1719,8 +1718,7 @@ def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
 
     # 2. per-frequency gain and phase against f*, one figure per channel
     for p in session.problems:
-        fig = new_figure(10, 6.4)
-        axes = fig.subplots(2, 2, squeeze=False)
+        fig, axes = grid_figure(10, 6.4, 2, 2)
         y = p.observations()
         for mi, motion in enumerate(("heave", "pitch")):
             idx = motion_runs(d, motion)
@@ -1755,8 +1753,7 @@ def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
 
     # 3. residual autocorrelation and residual-input cross-correlation
     ms_per = 1000.0 / d.fs
-    fig = new_figure(10, 6.4)
-    axes = fig.subplots(2, len(session.problems), squeeze=False)
+    fig, axes = grid_figure(10, 6.4, 2, len(session.problems))
     for pi, p in enumerate(session.problems):
         plot_residual_acf(axes[0][pi], p.channel, result, ms_per, "ms")
         plot_residual_ccf(axes[1][pi], p.channel, result, ms_per, "ms", "input")
@@ -1768,8 +1765,7 @@ def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
     ))  # fmt: skip
 
     # 4. residual PSD
-    fig = new_figure(10, 3.8)
-    axes = fig.subplots(1, len(session.problems), squeeze=False)
+    fig, axes = grid_figure(10, 3.8, 1, len(session.problems))
     nper = max(16, 2 ** int(np.floor(np.log2(min(d.fs, min(r.n for r in d.runs))))))
     for pi, p in enumerate(session.problems):
         ax = axes[0][pi]
@@ -1794,8 +1790,7 @@ def _fig_forced(session: ForcedSession, result: LoopResult) -> list[Figure]:
     # 5. Lissajous curves (phase-averaged cycles)
     from matplotlib.ticker import MaxNLocator
 
-    fig = new_figure(10, 6.8)
-    axes = fig.subplots(2, 3, squeeze=False)
+    fig, axes = grid_figure(10, 6.8, 2, 3)
     for row, (motion, ch) in enumerate((("heave", "CZ"), ("pitch", "CMY"))):
         p = next((q for q in session.problems if q.channel == ch), None)
         if p is None:

@@ -532,15 +532,14 @@ class LoadSession:
         ]
 
     def figures(self, result: LoopResult) -> list[Figure]:
-        from aerohandling.core.report import figure, new_figure
+        from aerohandling.core.report import figure, grid_figure
 
         from .report import plot_residual_acf
 
         figs: list[Figure] = []
         d = self.data
         n_ch = len(self.problems)
-        fig = new_figure(10.5, 3.8)
-        axes = fig.subplots(1, n_ch, squeeze=False)
+        fig, axes = grid_figure(10.5, 3.8, 1, n_ch)
         for k, p in enumerate(self.problems):
             ax = axes[0][k]
             f, ps, _ = pooled_psd([y - y.mean() for y in p.observations()], d.fs, 1024)
@@ -561,8 +560,7 @@ class LoadSession:
                    "Model spectra of the first speed."),
         ))  # fmt: skip
         ms_per = 1000.0 / d.fs
-        fig = new_figure(10.5, 3.8)
-        axes = fig.subplots(1, n_ch, squeeze=False)
+        fig, axes = grid_figure(10.5, 3.8, 1, n_ch)
         for k, p in enumerate(self.problems):
             plot_residual_acf(axes[0][k], p.channel, result, ms_per, "ms")
         figs.append((
@@ -570,8 +568,7 @@ class LoadSession:
             figure(fig, "Autocorrelation of the whitened residuals against lag in ms, baseline "
                    "and final model, with 99 % bounds"),
         ))  # fmt: skip
-        fig = new_figure(10.5, 3.8)
-        axes = fig.subplots(1, n_ch, squeeze=False)
+        fig, axes = grid_figure(10.5, 3.8, 1, n_ch)
         for k, p in enumerate(self.problems):
             ax = axes[0][k]
             for name, fit_, c in (

@@ -205,6 +205,32 @@ def new_figure(w: float = 10.0, h: float = 3.6):
     return fig
 
 
+def grid_figure(
+    w: float, h: float, nrows: int, ncols: int, *, left: float = 0.85, gap: float = 0.9
+):
+    """(figure, axes[nrows][ncols]) of ``w`` x ``h`` inches with fixed margins instead of
+    constrained layout: margins and gaps in inches (``left`` for the y label and tick labels,
+    ``gap`` between panels for the neighbour's labels and a title). Constrained layout
+    measures every tick label on every draw (about 0.4 s per figure of 4-6 panels, most of an
+    identification report's figure time); a grid of panels with labels of ordinary length
+    needs no measurement."""
+    fig = new_figure(w, h)
+    fig.set_layout_engine(None)
+    right, bottom, top = 0.25, 0.6, 0.45
+    axes = fig.subplots(nrows, ncols, squeeze=False)
+    aw = (w - left - right - gap * (ncols - 1)) / ncols
+    ah = (h - bottom - top - gap * (nrows - 1)) / nrows
+    fig.subplots_adjust(
+        left=left / w,
+        right=1 - right / w,
+        bottom=bottom / h,
+        top=1 - top / h,
+        wspace=gap / max(aw, 0.1),
+        hspace=gap / max(ah, 0.1),
+    )
+    return fig, axes
+
+
 def png_bytes(fig) -> bytes:
     """The figure as PNG bytes (no time stamp in the metadata: same figure, same bytes)."""
     buf = io.BytesIO()
