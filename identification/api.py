@@ -59,6 +59,7 @@ def identify(
     max_steps: int = 8,
     verbose: Callable[[str], None] | None = None,
     progress: bool = False,
+    priors: dict[str, tuple[float, float]] | None = None,
 ) -> Identification:
     """Fit ``model`` to the bundle ``data`` (a path or a loaded :class:`Bundle`), trace its
     residual to missing effects, return the result (see docs/identification.md).
@@ -66,13 +67,16 @@ def identify(
     ``progress``: a bar on stderr (:func:`aerohandling.core.progress.progress_bar`) over the
     stages, the loop's current round and candidate beside it.
 
+    ``priors``: overrides of the stated priors of the model family (vehicle tests:
+    :data:`~.vehicle.PRIORS`, name -> (lower, upper)); a family without priors refuses them.
+
     Raises :class:`BundleError` on a bad bundle (degenerate data too: a signal the model
     needs that is constant over all runs, see
     :func:`~aerohandling.measurements.bundle.check_identifiable`) and ``ValueError`` on an
     unknown model, a negative ``max_steps`` or a model that does not fit the bundle's kind,
     all before any fit."""
     with progress_bar(len(STAGES) - 1, "identify", "stage", progress) as bar:
-        return _identify(data, model, max_steps, verbose, bar)
+        return _identify(data, model, max_steps, verbose, bar, priors)
 
 
 def _identify(
@@ -81,6 +85,7 @@ def _identify(
     max_steps: int,
     verbose: Callable[[str], None] | None,
     bar: Any,
+    priors: dict | None = None,
 ) -> Identification:
     _check_max_steps(max_steps)
     if model not in MODELS:
@@ -108,6 +113,10 @@ def _identify(
 
     with single_threaded_blas():
         session = spec.build(bundle, model)
+        if priors:
+            if not hasattr(session, "set_priors"):
+                raise ValueError(f"model {model!r} has no stated priors to override")
+            session.set_priors(priors)
         result = session.run_loop(max_steps, _log)
         bar.update()
         bar.set_postfix_str(STAGES[2])

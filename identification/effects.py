@@ -139,6 +139,45 @@ _SPECS = (
         ("bias",),
         "constant bias of an output (yaw rate, lateral acceleration) or of the steering angle",
     ),
+    EffectSpec(
+        "tire_saturation",
+        (VT,),
+        ("amplitude", "forcing"),
+        ("mu",),
+        "Magic-Formula saturation of both axles (peak friction mu, shape fixed): the linear "
+        "model's error grows with |ay|",
+    ),
+    EffectSpec(
+        "imu_misalignment",
+        (VT,),
+        ("geometry",),
+        ("e",),
+        "a tilted yaw gyro sees the roll (p) or pitch (q) rate: r_meas = r + e p (+ e q); "
+        "an ay tilt is a constant g sin(tilt), reported with the ay sensor_bias",
+    ),
+    EffectSpec(
+        "road_bank",
+        (VT,),
+        ("mean", "forcing"),
+        ("bank_rad",),
+        "constant road crossfall per run: gravity -g sin(bank) on the body (steering needed "
+        "to go straight) while the accelerometer reads tyre forces only",
+    ),
+    EffectSpec(
+        "steering_friction",
+        (VT,),
+        ("hysteresis",),
+        ("play_rad",),
+        "on-centre friction / hysteresis: a play band (full width, rad at the steering "
+        "wheel) between the steering wheel and the road wheels",
+    ),
+    EffectSpec(
+        "speed_dependent_understeer",
+        (VT,),
+        ("speed",),
+        ("cf_speed_slope",),
+        "front cornering stiffness changing with speed, c_f (1 + s (v - 20 m/s))",
+    ),
 )
 
 #: name -> specification

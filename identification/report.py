@@ -118,7 +118,9 @@ def _params(session: Session, fits: Mapping[str, ChannelFit]) -> tuple[dict, dic
         for i, t in enumerate(f.terms):
             v, c = session.report_term(f, i)
             for n in v:
-                key = f"{ch}.{t.effect}{'/' + t.target if t.target else ''}.{n}"
+                # the term's own channel: in a joint problem (vehicle tests, "r+ay") each
+                # term names the output it acts on; elsewhere it is the fit's channel
+                key = f"{t.channel or ch}.{t.effect}{'/' + t.target if t.target else ''}.{n}"
                 vals[key] = v[n]
                 if n in c:
                     cis[key] = c[n]
@@ -176,7 +178,7 @@ def outcome(result: LoopResult, a: Attempt) -> tuple[str, str]:
         return "added", "passed the acceptance rule with the lowest delta-BIC of its round"
     if not a.accepted:
         return "rejected", a.reason
-    rivals = [b for b in result.attempts if b.round == a.round and b.term.channel == a.term.channel]
+    rivals = [b for b in result.attempts if b.round == a.round and _pch(b) == _pch(a)]
     won = next((s for s in result.steps if any(s.term is b.term for b in rivals)), None)
     if won is not None:
         w = _label(won.term.effect, won.term.channel, won.term.target)
@@ -196,7 +198,7 @@ def build_json(session: Session, result: LoopResult, data_name: str, model: str)
         ch = s.term.channel
         before = dict(current_fits_before(result, s))
         after = dict(before)
-        after[ch] = s.fit_after
+        after[s.fit_after.channel] = s.fit_after  # a joint problem's channel may differ
         pv, pc = session.report_term(s.fit_after, len(s.fit_after.terms) - 1)
         steps.append(
             {
@@ -206,8 +208,8 @@ def build_json(session: Session, result: LoopResult, data_name: str, model: str)
                 "parameters": pv,
                 "ci95": pc,
                 "delta_bic": s.delta_bic,
-                "nrmse_before": {ch: session.nrmse(before)[ch]},
-                "nrmse_after": {ch: session.nrmse(after)[ch]},
+                "nrmse_before": _pick(session.nrmse(before), ch, s.fit_after.channel),
+                "nrmse_after": _pick(session.nrmse(after), ch, s.fit_after.channel),
                 "nrmse_groups_before": {
                     k: v for k, v in session.nrmse_groups(before).items() if k.startswith(ch)
                 },
@@ -290,14 +292,24 @@ def build_json(session: Session, result: LoopResult, data_name: str, model: str)
     return _r(doc)
 
 
+def _pick(nr: dict, ch: str, problem_channel: str) -> dict:
+    """The step's channel; every output (and the joint value) for a joint problem."""
+    return {ch: nr[ch]} if problem_channel == ch else dict(nr)
+
+
 def current_fits_before(result: LoopResult, step: Step) -> dict[str, ChannelFit]:
     """Fits of every channel just before ``step`` was applied."""
     fits = dict(result.base)
     for s in result.steps:
         if s is step:
             break
-        fits[s.term.channel] = s.fit_after
+        fits[s.fit_after.channel] = s.fit_after
     return fits
+
+
+def _pch(a: Attempt) -> str:
+    """The problem (fit) channel of an attempt: the term's channel unless a joint problem."""
+    return a.fit.channel if a.fit is not None else a.term.channel
 
 
 def summary_text(doc: dict) -> str:
@@ -324,6 +336,17 @@ def summary_text(doc: dict) -> str:
         if s.get("alternatives"):
             alt = ", ".join(f"{a['effect']} (dBIC {a['delta_bic']:.4g})" for a in s["alternatives"])
             lines.append(f"    (nearly as good, not distinguished by these data: {alt})")
+            for a in s["alternatives"]:
+                lines.append(
+                    f"    near tie: {s['effect']}/{s['target'] or '-'} vs "
+                    f"{a['effect']}/{a['target'] or '-'} (|dBIC difference| "
+                    f"{abs(a['delta_bic'] - s['delta_bic']):.3g} < 10)"
+                )
+        if s.get("validation_nrmse_before") is not None:
+            lines.append(
+                f"    held-out free-run NRMSE {s['validation_nrmse_before']:.4f} -> "
+                f"{s['validation_nrmse_after']:.4f}"
+            )
     nr = ", ".join(f"{k} {v:.3f}" for k, v in f["nrmse"].items())
     lines.append(f"  final model {f['model']}: NRMSE {nr}; residual white: {f['residual_white']}")
     for u in f["unexplained"]:
@@ -331,6 +354,16 @@ def summary_text(doc: dict) -> str:
         lines.append(f"  unexplained on {u['channel']}{fq}: {u['description']}")
     for u in f["not_identifiable"]:
         lines.append(f"  not identifiable: {u['effect']} on {u['channel']}: {u['reason']}")
+    val = doc.get("validation")
+    if val:
+        fmt = lambda d: ", ".join(f"{k} {v:.3f}" for k, v in d.items())  # noqa: E731
+        lines.append(f"  held-out free-run NRMSE: baseline {fmt(val['baseline'])}; final "
+                     f"{fmt(val['final'])}")  # fmt: skip
+    for c in doc.get("contradictions", []):
+        lines.append(
+            f"  CONTRADICTION {c['parameter']}: declared {c['declared']:.4g}, the data say "
+            f"{c['identified']:.4g} [{c['ci95'][0]:.4g}, {c['ci95'][1]:.4g}] (95 %)"
+        )
     for p in doc.get("plausibility", []):
         lines.append(
             f"  IMPLAUSIBLE {p['parameter']} = {p['value']} (allowed {p['allowed']}): "
@@ -437,6 +470,27 @@ def render_html(session: Session, result: LoopResult, doc: dict) -> str:
                 [[u["effect"], u["channel"], u["reason"]] for u in f["not_identifiable"]],
             ),
         )
+    if doc.get("validation"):
+        val = doc["validation"]
+        vrows = [["baseline"] + [val["baseline"][k] for k in val["baseline"]]]
+        vrows += [[f"step {i + 1}"] + [v[k] for k in val["baseline"]]
+                  for i, v in enumerate(val["steps"])]
+        vrows += [["final"] + [val["final"][k] for k in val["baseline"]]]
+        page.section(
+            "Held-out free-run error",
+            Text(val["definition"], "note"),
+            table(["model"] + [f"{k} validation NRMSE [-]" for k in val["baseline"]], vrows),
+        )  # fmt: skip
+    if doc.get("contradictions"):
+        page.section(
+            "Declared parameters contradicted by the data",
+            table(
+                ("parameter", "declared", "identified", "95 % interval"),
+                [[c["parameter"], c["declared"], c["identified"],
+                  f"[{fmt_num(c['ci95'][0])}, {fmt_num(c['ci95'][1])}]"]
+                 for c in doc["contradictions"]],
+            ),
+        )  # fmt: skip
     implausible = doc.get("plausibility", [])
     page.section(
         "Plausibility of the identified parameters",

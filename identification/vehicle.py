@@ -1,41 +1,57 @@
-"""Vehicle-test bundles (road or track logs) under a speed-varying linear single-track model.
+"""Vehicle-test bundles (road or track logs) under the project's single-track model.
 
-Model (per unit mass; states sideslip beta and yaw rate r; speed v(t) from the log)::
+One joint problem (:class:`VehicleProblem`, channel ``"r+ay"``, or ``"r+ay+beta"`` when the
+sideslip is logged): its segments are (run, output) pairs. The vehicle-level parameters
+(steering ratio, axle cornering stiffnesses c_f, c_r per unit mass, and the vehicle-level
+effects: input skew, tyre relaxation, saturation, bank, play, speed slopes, compliance) shape
+every output through one simulation; sensor effects (bias, drift, lag, misalignment,
+coupling) act on their own output only. Competing explanations of one residual (a delay, a
+relaxation or a sensor lag; a steering offset, a gyro bias or an ay bias) are thus compared as
+whole models in one round of the loop, and near-ties are reported with both alternatives.
 
-    delta   = (delta_sw - delta_0) / i_s                    road-wheel angle
-    alpha_f = delta - beta - a r / v,   alpha_r = -beta + b r / v
-    beta'   = (c_f alpha_f + c_r alpha_r) / v - r
-    r'      = (a c_f alpha_f - b c_r alpha_r) / k^2
-    ay      = c_f alpha_f + c_r alpha_r
+Rate (issue #13 item 3). A log is identified at its own rate when that is at most
+:data:`FS_MAX` (100 Hz): the simulation holds each logged input over its sample interval
+(what a logged, sampled signal is), so a clean log simulated with the true parameters fits to
+the noise level. A faster log is low-pass filtered (zero phase, 8th-order Butterworth at
+0.4 x the target rate) and decimated to a rate >= 50 Hz; the model is then simulated at the
+ORIGINAL rate with the raw inputs held as sampled and its outputs pass through the same
+filter and decimation as the data (decimating the input and holding it would misfit by the
+filter's smoothing of the input: measured ~1 % of the yaw rms at 20 Hz).
 
-with c_f, c_r the axle cornering stiffnesses over the mass (N/rad/kg = m/s^2/rad), a + b the
-wheelbase from the sidecar (``vehicle.wheelbase_m``), a/b and k^2 = Iz/m from the sidecar
-when given, else the documented defaults below (estimates). The base model fits the steering
-ratio i_s and c_f, c_r to the yaw rate; the lateral acceleration is then predicted with those
-values (nothing free), so what ay lacks (sensor bias, frame misalignment) stays visible.
+Hold-out (item 1). The last :data:`HOLDOUT` (30 %) of every run is held out: the fit sees the
+first 70 % only; :meth:`VehicleProblem.validation_error` simulates each whole run with the
+fitted parameters (free run: the simulation never sees a measured output) and returns the
+NRMSE on the held-out samples, the MEAN over the outputs (each output's value is reported
+too). A contiguous tail, not alternating blocks: the whitening filter needs long segments
+and a tail tests extrapolation in time (a drift or an absorbed bias shows there).
 
-Effects (FORMAT.md §2): ``sensor_bias`` (r, ay, or the steering angle), ``time_delay`` (skew
-of the CAN steering angle against the IMU, either sign), ``first_order_lag`` (sensor filter),
-``tire_relaxation`` (slip-angle lag sigma / v), ``steering_compliance`` (road-wheel angle
-reduced by the steering torque ``T_sw`` / stiffness, or without ``T_sw`` by the front force:
-then it is indistinguishable from c_f and reported as not identifiable), ``coupling`` (ax
-in ay: phone-frame yaw misalignment), ``drift``.
+Noise model (item 4). Fitted ONCE per output, before any candidate, to the residual of a
+flexible model-free linear fit: first-order-filtered copies of delta_sw, v delta_sw and
+delta_sw / v at seven time constants (0.02-1.6 s), their rates, and a per-run constant and
+trend. Its AR order is chosen by BIC (and the Ljung-Box test) up to :data:`P_CAP`; every
+segment is whitened by its output's model scaled to unit innovation variance, so one BIC
+compares whole hypotheses across outputs. Candidates never refit it.
 
-The logs are low-pass filtered (zero phase, 4th-order Butterworth at 0.4 x the target rate)
-and decimated to ``FS_ID`` Hz before fitting: the handling dynamics live below ~3 Hz, the
-phone IMU's vibration above it.
+Declared parameters (item 5): the sidecar's ``vehicle.steering_ratio``, ``a_m``,
+``yaw_radius_of_gyration_m`` or ``yaw_inertia_kgm2`` / ``mass_kg`` (k^2 = Iz/m) and
+``wheelbase_m`` fix their values; a diagnostic refit of the final structure with the declared
+steering ratio (or k^2, a) free reports a contradiction when its 95 % interval excludes the
+declared value (``contradictions`` in identification.json).
+
+Priors (item 7): no hard caps. :data:`PRIORS` states the range each parameter's prior allows
+(overridable: ``identify(..., priors={name: (lo, hi)})``); a candidate whose value falls
+outside is not accepted and the report says that the prior decided.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
-import numba
 import numpy as np
 from scipy import signal
 
-import aerohandling.core.numba_setup  # noqa: F401  (cache dir before the kernels below)
 from aerohandling.measurements.bundle import Bundle, BundleError
 
 from .core import (
@@ -49,6 +65,7 @@ from .core import (
     Step,
     Term,
     close_loop,
+    fit_channel,
 )
 from .effects import coupling_term, drift_column, drift_term, effects_for
 from .protocols import Figure, Log, ParamIntervals, ParamValues
@@ -56,618 +73,736 @@ from .stats import (
     NoiseModel,
     ccf_test,
     fit_noise,
-    gram_pinv,
     holm,
     ljung_box,
     nrmse,
     psd_peaks,
     wald_p,
 )
+from .vehicle_plant import G, PlantParams, simulate_vehicle
 
-FS_ID = 20.0  # Hz, identification rate
+FS_MAX = 100.0  # Hz: logs up to this rate are identified at their own rate
+FS_DEC_MIN = 50.0  # Hz: faster logs are decimated to the smallest integer fraction >= this
+HOLDOUT = 0.3  # fraction of every run (its tail) held out for the free-run validation
+P_CAP = 16  # AR order cap of the noise model [est]: a smooth spectrum at 50-100 Hz
 FRONT_SHARE_DEFAULT = 0.42  # a / L [est]: mid-size SUV/crossover, ~58 % of the weight in front
 K2_FACTOR_DEFAULT = 1.0  # k^2 = Iz / m = factor x a b [est]: the usual "dynamic index" of 1
-P_VEH = 10  # AR order cap of the noise model at FS_ID (the anti-alias roll-off needs some)
-VEHICLE_EFFECTS = (
-    "sensor_bias",
+RATIO_INIT = 16.0  # initial steering ratio when none is declared [est]: passenger cars 12-20
+OUTPUTS = ("r", "ay", "beta")  # fitted outputs, when logged
+UNITS = {"r": "rad/s", "ay": "m/s^2", "beta": "rad"}  # docs/data_formats.md §1
+
+#: stated priors: parameter -> (lower, upper, why). A candidate outside is not accepted
+#: and the report says the prior decided. Overridable per call (``priors=``).
+PRIORS: dict[str, tuple[float, float, str]] = {
+    "cf": (5.0, 400.0, "axle cornering stiffness / mass, m/s^2/rad: cars, SUVs, trucks [est]"),
+    "cr": (5.0, 400.0, "axle cornering stiffness / mass, m/s^2/rad [est]"),
+    "steering_ratio": (5.0, 40.0, "steering-wheel / road-wheel angle (vehicle.params)"),
+    "time_delay.tau_s": (-1.0, 1.0, "CAN-IMU skew, s: logs misaligned beyond this [est]"),
+    "first_order_lag.tau_s": (0.0, 1.0, "sensor filter time constant, s [est]"),
+    "tire_relaxation.sigma_m": (0.0, 5.0, "relaxation length, m: ~0.3-1.5 for car tyres [est]"),
+    "tire_saturation.mu": (0.2, 2.0, "peak friction coefficient: ice to slicks [est]"),
+    "road_bank.bank_rad": (-0.15, 0.15, "road crossfall, rad: roads up to ~8 deg [est]"),
+    "steering_friction.play_rad": (0.0, 0.2, "on-centre play at the steering wheel, rad [est]"),
+    "speed_dependent_understeer.cf_speed_slope": (
+        -0.05,
+        0.05,
+        "relative change of c_f per m/s [est]",
+    ),
+    "sensor_bias/r.bias": (-0.2, 0.2, "yaw-rate bias, rad/s [est]"),
+    "sensor_bias/ay.bias": (-3.0, 3.0, "lateral-acceleration bias, m/s^2 [est]"),
+    "sensor_bias/delta_sw.bias": (-0.35, 0.35, "steering-angle offset, rad (20 deg) [est]"),
+    "imu_misalignment.e": (-0.5, 0.5, "roll/pitch rate leaking into the yaw gyro [est]"),
+    "coupling/ax.kappa": (-0.6, 0.6, "ax in ay: mount yaw misalignment up to ~30 deg [est]"),
+    "steering_compliance.k_c": (0.0, 0.05, "road-wheel angle lost per N m, rad/(N m) [est]"),
+}
+
+#: effects that act on the vehicle (every output, through the simulation)
+VEHICLE_LEVEL = (
     "time_delay",
-    "first_order_lag",
     "tire_relaxation",
+    "tire_saturation",
+    "road_bank",
+    "steering_friction",
+    "speed_dependent_understeer",
     "steering_compliance",
+)
+VEHICLE_EFFECTS = VEHICLE_LEVEL + (
+    "sensor_bias",
+    "first_order_lag",
     "coupling",
     "drift",
+    "imu_misalignment",
 )
-
-
-@numba.njit(cache=True)
-def _simulate(delta, v, dt, n_sub, cf, cr, a, b, k2, sigma, r_out, ay_out):  # pragma: no cover
-    """RK4 of the single track with optional slip-angle lag (sigma > 0); inputs linear
-    between samples. Starts from the steady state of the first sample."""
-    n = delta.size
-    v0 = max(v[0], 1.0)
-    # steady state: beta' = 0, r' = 0 for alpha = kinematic
-    # solve [[-(cf+cr)/v, (cr b - cf a)/v^2 - 1], [(cr b - cf a)/k2, -(cf a^2 + cr b^2)/(k2 v)]]
-    a11 = -(cf + cr) / v0
-    a12 = (cr * b - cf * a) / v0**2 - 1.0
-    a21 = (cr * b - cf * a) / k2
-    a22 = -(cf * a * a + cr * b * b) / (k2 * v0)
-    b1 = cf / v0 * delta[0]
-    b2 = cf * a / k2 * delta[0]
-    det = a11 * a22 - a12 * a21
-    beta = -(b1 * a22 - a12 * b2) / det
-    r = -(a11 * b2 - a21 * b1) / det
-    af = delta[0] - beta - a * r / v0
-    ar = -beta + b * r / v0
-    h = dt / n_sub
-    x = np.array([beta, r, af, ar])
-    k1 = np.empty(4)
-    k2_ = np.empty(4)
-    k3 = np.empty(4)
-    k4 = np.empty(4)
-    xt = np.empty(4)
-    for i in range(n):
-        vv = max(v[i], 1.0)
-        d = delta[i]
-        if sigma > 0:
-            fa, fr = cf * x[2], cr * x[3]
-        else:
-            fa = cf * (d - x[0] - a * x[1] / vv)
-            fr = cr * (-x[0] + b * x[1] / vv)
-        r_out[i] = x[1]
-        ay_out[i] = fa + fr
-        if i == n - 1:
-            break
-        for s in range(n_sub):
-            for stage in range(4):
-                if stage == 0:
-                    tau = s / n_sub
-                    for j in range(4):
-                        xt[j] = x[j]
-                elif stage == 1 or stage == 2:
-                    tau = (s + 0.5) / n_sub
-                    kk = k1 if stage == 1 else k2_
-                    for j in range(4):
-                        xt[j] = x[j] + 0.5 * h * kk[j]
-                else:
-                    tau = (s + 1.0) / n_sub
-                    for j in range(4):
-                        xt[j] = x[j] + h * k3[j]
-                dd = delta[i] + tau * (delta[i + 1] - delta[i])
-                vt = max(v[i] + tau * (v[i + 1] - v[i]), 1.0)
-                afk = dd - xt[0] - a * xt[1] / vt
-                ark = -xt[0] + b * xt[1] / vt
-                if sigma > 0:
-                    af_, ar_ = xt[2], xt[3]
-                    d2 = vt / sigma * (afk - xt[2])
-                    d3 = vt / sigma * (ark - xt[3])
-                else:
-                    af_, ar_ = afk, ark
-                    d2 = 0.0
-                    d3 = 0.0
-                fy = cf * af_ + cr * ar_
-                out = k1 if stage == 0 else (k2_ if stage == 1 else (k3 if stage == 2 else k4))
-                out[0] = fy / vt - xt[1]
-                out[1] = (a * cf * af_ - b * cr * ar_) / k2
-                out[2] = d2
-                out[3] = d3
-            for j in range(4):
-                x[j] += h / 6.0 * (k1[j] + 2 * k2_[j] + 2 * k3[j] + k4[j])
-
-
-def simulate(delta, v, fs, cf, cr, a, b, k2, sigma=0.0, n_sub=4):
-    """(r, ay) of the single track for road-wheel angle ``delta`` (rad) and speed ``v``.
-
-    The RK4 sub-step is shortened as needed to stay well inside the stability limit of the
-    fastest mode (the slip-angle lag v / sigma, the axle modes (c_f + c_r) / v)."""
-    delta = np.ascontiguousarray(delta, dtype=np.float64)
-    v = np.ascontiguousarray(v, dtype=np.float64)
-    vmax, vmin = float(np.max(v)), max(float(np.min(v)), 1.0)
-    rate = (cf + cr) / vmin + (vmax / sigma if sigma > 0 else 0.0)
-    n_sub = max(int(n_sub), int(np.ceil(rate / fs)))  # h * rate <= 1
-    r = np.empty(delta.size)
-    ay = np.empty(delta.size)
-    _simulate(delta, v, 1.0 / fs, n_sub, cf, cr, a, b, k2, sigma, r, ay)
-    return r, ay
 
 
 @dataclass
 class VRun:
     id: str
     t: np.ndarray  # identification-rate time
-    fine_t: np.ndarray  # original time
-    fine_dsw: np.ndarray  # filtered steering angle at the original rate (for shifts)
-    sig: dict[str, np.ndarray]  # filtered, decimated signals
+    n_est: int  # samples of the estimation part (the rest is held out)
+    sig: dict[str, np.ndarray]  # signals at the identification rate (filtered if decimated)
+    raw: dict[str, np.ndarray]  # signals at the original rate (inputs for the simulation)
+
+
+def _num(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 class VehicleData:
-    """A validated vehicle-test bundle, filtered and decimated for identification."""
+    """A validated vehicle-test bundle at the identification rate."""
 
     def __init__(self, bundle: Bundle):
         self.bundle = bundle
         side = bundle.sidecar_path.name
         veh = bundle.vehicle or {}
         L = veh.get("wheelbase_m")
-        if not (isinstance(L, (int, float)) and not isinstance(L, bool) and L > 0):
+        if not (_num(L) and L > 0):
             raise BundleError(
                 f"{side}: field 'vehicle.wheelbase_m' must be a number > 0 (m) for the "
                 f"single-track model; {'it is missing' if L is None else f'got {L!r}'}"
             )
         self.L = float(L)
-        share = veh.get("a_m")
-        self.a = float(share) if isinstance(share, (int, float)) else FRONT_SHARE_DEFAULT * self.L
+        self.declared: dict[str, float] = {"wheelbase_m": self.L}
+        if _num(veh.get("a_m")):
+            self.a = float(veh["a_m"])
+            self.declared["a_m"] = self.a
+        else:
+            self.a = FRONT_SHARE_DEFAULT * self.L
         if not 0 < self.a < self.L:
-            raise BundleError(f"{side}: vehicle.a_m must lie between 0 and the wheelbase")
+            raise BundleError(
+                f"{side}: vehicle.a_m must lie between 0 and the wheelbase {self.L:g} m, "
+                f"got {self.a:g}"
+            )
         self.b = self.L - self.a
-        k2 = veh.get("yaw_radius_of_gyration_m")
-        self.k2 = (
-            float(k2) ** 2 if isinstance(k2, (int, float)) else K2_FACTOR_DEFAULT * self.a * self.b
+        m, iz, kr = veh.get("mass_kg"), veh.get("yaw_inertia_kgm2"), veh.get(
+            "yaw_radius_of_gyration_m"
         )
-        self.ratio_hint = veh.get("steering_ratio")
+        if _num(kr) and kr > 0:
+            self.k2 = float(kr) ** 2
+            self.declared["k2_m2"] = self.k2
+        elif _num(m) and _num(iz) and m > 0 and iz > 0:
+            self.k2 = float(iz) / float(m)
+            self.declared["k2_m2"] = self.k2
+        else:
+            self.k2 = K2_FACTOR_DEFAULT * self.a * self.b
+        self.mass = float(m) if _num(m) and m > 0 else None
+        ratio = veh.get("steering_ratio")
+        self.ratio = float(ratio) if _num(ratio) and ratio > 0 else None
+        if self.ratio is not None:
+            self.declared["steering_ratio"] = self.ratio
         self.defaults_used = [
             n
-            for n, key in (("a/L = 0.42", "a_m"), ("k^2 = a b", "yaw_radius_of_gyration_m"))
-            if key not in veh
+            for n, key in (("a/L = 0.42", "a_m"), ("k^2 = a b", "k2_m2"))
+            if key not in self.declared
         ]
         fs = bundle.sample_rate_hz
         self.fs0 = fs
-        q = max(1, int(round(fs / FS_ID)))
-        self.fs = fs / q
+        q = 1 if fs <= FS_MAX else int(fs // FS_DEC_MIN)
         self.q = q
+        self.fs = fs / q
+        self._filt = signal.butter(8, 0.4 * self.fs / (fs / 2), output="sos") if q > 1 else None
         self.runs: list[VRun] = []
         for rid, r in bundle.runs.items():
             n = r.t.size
-            if n < 10 * q * 5:
-                raise BundleError(f"{bundle.path.name}: run '{rid}' too short ({n} samples)")
+            if n < 200 * q:
+                raise BundleError(
+                    f"{bundle.path.name}: run '{rid}' too short ({n} samples; the hold-out "
+                    f"needs at least {200 * q})"
+                )
             v = r.signals["v"]
             if np.median(v) < 3.0:
                 raise BundleError(
                     f"{bundle.path.name}: run '{rid}': column 'v' median {np.median(v):.2g} m/s; "
                     "the single-track model needs driving speed (> 3 m/s)"
                 )
-            if q > 1:
-                bb, aa = signal.butter(4, 0.4 * self.fs / (fs / 2))
-                filt = {k: signal.filtfilt(bb, aa, x) for k, x in r.signals.items()}
-            else:
-                filt = dict(r.signals)
-            sig = {k: x[::q].copy() for k, x in filt.items()}
-            self.runs.append(VRun(rid, r.t[::q].copy(), r.t.copy(), filt["delta_sw"], sig))
-        self.has_ax = all("ax" in r.sig for r in self.runs)
-        self.has_tsw = all("T_sw" in r.sig for r in self.runs)
+            raw = {k: np.asarray(x, float) for k, x in r.signals.items()}
+            sig = {k: self.decimate(x) for k, x in raw.items()}
+            t = r.t[::q].copy()
+            self.runs.append(VRun(rid, t, int(round((1 - HOLDOUT) * t.size)), sig, raw))
+        have = lambda k: all(k in r.sig for r in self.runs)  # noqa: E731
+        self.outputs = [c for c in OUTPUTS if have(c)]
+        self.has_ax, self.has_tsw = have("ax"), have("T_sw")
+        self.has_p, self.has_q = have("p"), have("q")
         self.speed_range = (
             float(min(r.sig["v"].min() for r in self.runs)),
             float(max(r.sig["v"].max() for r in self.runs)),
         )
 
-    def shifted_dsw(self, run: VRun, tau: float) -> np.ndarray:
-        """Steering angle at t - tau (input delayed by tau > 0), at the identification rate."""
-        if tau == 0:
-            return run.sig["delta_sw"]
-        return np.interp(run.t - tau, run.fine_t, run.fine_dsw)
+    def decimate(self, x: np.ndarray) -> np.ndarray:
+        """The data's anti-alias filter and decimation (identity at the data's rate)."""
+        if self.q == 1:
+            return np.asarray(x, float)
+        return signal.sosfiltfilt(self._filt, x)[:: self.q].copy()
 
 
-# ----------------------------------------------------------------------------- channels
-
-CF_RANGE = (15.0, 250.0)  # m/s^2/rad: axle cornering stiffness over mass, cars and SUVs [est]
-BASE_PARAMS = (
-    Param("gain", 1 / 15.0),  # 1 / steering ratio (linear)
-    Param("cf", 60.0, *CF_RANGE, False, (30.0, 60.0, 120.0), "m/s^2/rad"),
-    Param("cr", 90.0, *CF_RANGE, False, (45.0, 90.0, 180.0), "m/s^2/rad"),
-)
+# ----------------------------------------------------------------------------- the problem
 
 
-class VehicleChannel(ChannelProblem):
-    """Yaw rate (base: steering ratio, c_f, c_r fitted) or lateral acceleration (predicted
-    with the yaw-rate fit; ``fixed`` holds those values and their covariance)."""
+def _p(name, init, lo, hi, grid, unit, linear=False) -> Param:
+    return Param(name, init, lo, hi, linear, grid, unit)
 
-    noise_refinements = 1
+
+def _lag(x: np.ndarray, tau: float, fs: float) -> np.ndarray:
+    """First-order lag 1/(1 + tau s), exact for a piecewise-constant input; starts at rest
+    at the first value (no start-up transient)."""
+    a = math.exp(-1.0 / (fs * max(tau, 1e-9)))
+    zi = signal.lfilter_zi([1 - a], [1, -a])
+    if x.ndim == 1:
+        return signal.lfilter([1 - a], [1, -a], x, zi=zi * x[0])[0]
+    return signal.lfilter([1 - a], [1, -a], x, axis=0, zi=np.outer(zi, x[0]))[0]
+
+
+class SegmentNoise:
+    """One AR model per output (pooled over runs), each scaled to unit innovation variance;
+    segment ``i`` (a (run, output) pair) is whitened by its output's model. All filters are
+    padded to one length, so every segment drops the same ``lag`` start-up samples."""
+
+    def __init__(self, models: Mapping[str, NoiseModel], seg_channels: list[str]):
+        self.models = dict(models)
+        self.seg_channels = list(seg_channels)
+        self._lag = max(m.w.size - 1 for m in self.models.values())
+        self._w = {}
+        for ch, m in self.models.items():
+            w = np.zeros(self._lag + 1)
+            w[: m.w.size] = m.w
+            self._w[ch] = w / m.sigma
+
+    @property
+    def order(self) -> int:
+        return sum(m.order for m in self.models.values())
+
+    @property
+    def lag(self) -> int:
+        return self._lag
+
+    @property
+    def sigma(self) -> float:
+        return 1.0
+
+    def whiten_channel(self, ch: str, x: np.ndarray) -> np.ndarray:
+        from .stats import fir_valid
+
+        return fir_valid(self._w[ch], x)
+
+    def whiten(self, x: np.ndarray) -> np.ndarray:
+        """Whitened copy of a yaw-rate (first output) segment."""
+        return self.whiten_channel(self.seg_channels[0], x)
+
+    def whiten_all(self, segs) -> list[np.ndarray]:
+        return [self.whiten_channel(c, s) for c, s in zip(self.seg_channels, segs, strict=True)]
+
+    def psd(self, f_hz: np.ndarray, channel: str | None = None) -> np.ndarray:
+        return self.models[channel or self.seg_channels[0]].psd(f_hz)
+
+    def describe(self) -> dict:
+        return {
+            "type": "per-output AR, unit innovation variance (fixed: model-free residual)",
+            "outputs": {ch: m.describe() for ch, m in self.models.items()},
+        }
+
+
+def model_free_residual(data: VehicleData, ch: str) -> list[np.ndarray]:
+    """Residual of ``ch`` (estimation parts) after a flexible model-free linear fit: the
+    inputs delta_sw, v delta_sw, delta_sw / v through first-order filters of seven time
+    constants, their rates, and per run a constant and a trend. What the vehicle model can
+    explain, this fit explains too (to first order), so its residual is the noise the
+    candidates must not absorb."""
+    taus = (0.02, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
+    blocks, ys = [], []
+    nr = len(data.runs)
+    for k, run in enumerate(data.runs):
+        n = run.n_est
+        d = run.sig["delta_sw"][:n]
+        v = np.maximum(run.sig["v"][:n], 1.0)
+        u = np.column_stack([d, v * d, d / v])
+        cols = [u, np.gradient(u, 1 / data.fs, axis=0)]
+        for tau in taus:
+            cols.append(_lag(u, tau, data.fs))
+        X = np.column_stack(cols)
+        X = X - X.mean(axis=0)
+        C = np.zeros((n, 2 * nr))
+        C[:, 2 * k] = 1.0
+        C[:, 2 * k + 1] = run.t[:n] - run.t[:n].mean()
+        blocks.append(np.column_stack([X, C]))
+        ys.append(run.sig[ch][:n])
+    X = np.vstack(blocks)
+    y = np.concatenate(ys)
+    sc = np.linalg.norm(X, axis=0)
+    sc[sc == 0] = 1
+    beta = np.linalg.lstsq(X / sc, y, rcond=None)[0] / sc
+    e = y - X @ beta
+    idx = np.cumsum([0] + [r.n_est for r in data.runs])
+    return [e[i:j] for i, j in zip(idx[:-1], idx[1:], strict=True)]
+
+
+class VehicleProblem(ChannelProblem):
+    """The joint problem: segments are (run, output) pairs, run-major."""
+
+    noise_refinements = 0
 
     def __init__(
         self,
         data: VehicleData,
-        channel: str,
-        fixed_fit: ChannelFit | None = None,
-        steering_ratio: float | None = None,
+        priors: Mapping[str, tuple] | None = None,
+        free: tuple[str, ...] = (),
+        noise: SegmentNoise | None = None,
     ):
         self.data = data
-        #: known steering ratio (sidecar vehicle.steering_ratio, or a profile): not fitted
-        self.ratio = steering_ratio
-        self.channel = channel
+        self.outputs = list(data.outputs)
+        self.channel = "+".join(self.outputs)
         self.fs = data.fs
-        self._y = [r.sig[channel] for r in data.runs]
-        self.yaw_fit = fixed_fit
-        self._sim_cache: dict = {}
-        if channel == "ay":
-            if fixed_fit is None:
-                raise ValueError("the ay channel needs the yaw-rate fit")
-            names = [
-                (i, n)
-                for i, n in fixed_fit.names
-                if fixed_fit.terms[i].effect == "base" or carried(fixed_fit.terms[i])
-            ]
-            idx = [fixed_fit.names.index(nm) for nm in names]
-            self._fx_names = names
-            self._fx = fixed_fit.theta[idx].copy()
-            self._fcov = fixed_fit.cov[np.ix_(idx, idx)].copy()
-        else:
-            self._fx_names = []
-            self._fx = np.zeros(0)
-            self._fcov = np.zeros((0, 0))
+        self.priors = dict(PRIORS)
+        self.priors.update(priors or {})
+        #: declared parameters refitted free (the contradiction check)
+        self.free = tuple(free)
+        self.segs = [(k, ch) for k in range(len(data.runs)) for ch in self.outputs]
+        self._y = [data.runs[k].sig[ch][: data.runs[k].n_est] for k, ch in self.segs]
+        self._cache: dict = {}
+        self._noise = noise if noise is not None else self._fit_noise()
+
+    def _fit_noise(self) -> SegmentNoise:
+        models = {
+            ch: fit_noise(model_free_residual(self.data, ch), self.fs, p_max=P_CAP)
+            for ch in self.outputs
+        }
+        return SegmentNoise(models, [ch for _, ch in self.segs])
 
     def observations(self):
         return self._y
 
-    def fixed(self):
-        return self._fx, self._fcov
-
     def base_terms(self) -> tuple[Term, ...]:
-        if self.channel == "r":
-            params = BASE_PARAMS if self.ratio is None else BASE_PARAMS[1:]
-            return (Term("base", "r", "single_track", params, primary=None),)
-        return (Term("base", "ay", "single_track", (), primary=None),)
-
-    # -- prediction ----------------------------------------------------------------------
-    def _vehicle_values(self, terms, nl, fixed) -> tuple[dict, list[tuple[Term, dict]]]:
-        """(base values, vehicle-level effects with values) for this channel's prediction."""
-        if self.channel == "r":
-            base = {"cf": nl[(0, "cf")], "cr": nl[(0, "cr")]}
-            eff = [
-                (t, {p.name: nl.get((i, p.name)) for p in t.params})
-                for i, t in enumerate(terms)
-                if t.effect in VEHICLE_LEVEL
-            ]
-            return base, eff
-        fx = self._fx if fixed is None else fixed
-        vals = {nm: float(v) for nm, v in zip(self._fx_names, fx, strict=True)}
-        base = {"cf": vals[(0, "cf")], "cr": vals[(0, "cr")], "gain": vals[(0, "gain")]}
-        eff = []
-        for i, t in enumerate(self.yaw_fit.terms):
-            if carried(t):
-                eff.append((t, {p.name: vals[(i, p.name)] for p in t.params}))
-        for i, t in enumerate(terms):
-            if t.effect in VEHICLE_LEVEL:
-                eff.append((t, {p.name: nl.get((i, p.name)) for p in t.params}))
-        return base, eff
-
-    def _sims(self, run: VRun, base: dict, eff: list) -> dict[str, np.ndarray]:
-        """Unit responses (r and ay) to the steering angle and to a constant road-wheel
-        angle, with the vehicle-level effects (skew, relaxation, compliance) applied."""
         d = self.data
-        tau, sigma = 0.0, 0.0
-        for t, v in eff:
-            if t.effect == "time_delay":
-                tau = v["tau_s"]
-            elif t.effect == "tire_relaxation":
-                sigma = v["sigma_m"]
-        key = (
-            run.id,
-            round(base["cf"], 10),
-            round(base["cr"], 10),
-            round(tau, 10),
-            round(sigma, 10),
-        )
-        if key in self._sim_cache:
-            return self._sim_cache[key]
-        dsw = d.shifted_dsw(run, tau)
-        v = run.sig["v"]
-        r1, ay1 = simulate(dsw, v, d.fs, base["cf"], base["cr"], d.a, d.b, d.k2, sigma)
-        r0, ay0 = simulate(
-            np.ones_like(dsw), v, d.fs, base["cf"], base["cr"], d.a, d.b, d.k2, sigma
-        )
-        out = {"r_dsw": r1, "ay_dsw": ay1, "r_one": r0, "ay_one": ay0}
-        if d.has_tsw:
-            tsw = np.interp(run.t - tau, run.t, run.sig["T_sw"]) if tau else run.sig["T_sw"]
-            rt, ayt = simulate(tsw, v, d.fs, base["cf"], base["cr"], d.a, d.b, d.k2, sigma)
-            out["r_tsw"], out["ay_tsw"] = rt, ayt
-        if len(self._sim_cache) > 2000:
-            self._sim_cache.clear()
-        self._sim_cache[key] = out
-        return out
+        ps = []
+        if d.ratio is None or "steering_ratio" in self.free:
+            r0 = d.ratio or RATIO_INIT
+            ps.append(_p("ratio", r0, 3.0, 60.0, (r0 * 0.75, r0, r0 * 1.3), ""))
+        ps += [
+            _p("cf", 60.0, 3.0, 600.0, (30.0, 60.0, 120.0), "m/s^2/rad"),
+            _p("cr", 90.0, 3.0, 600.0, (45.0, 90.0, 180.0), "m/s^2/rad"),
+        ]
+        if "k2_m2" in self.free:
+            ps.append(_p("k2", d.k2, 0.2 * d.k2, 5.0 * d.k2, (d.k2,), "m^2"))
+        if "a_m" in self.free:
+            ps.append(_p("a", d.a, 0.2 * d.L, 0.8 * d.L, (d.a,), "m"))
+        return (Term("base", "r", "single_track", tuple(ps), primary=None),)
 
-    def design(self, terms, nl, fixed):
+    # -- prediction ------------------------------------------------------------------------
+    def plant(self, terms, nl) -> tuple[PlantParams, dict]:
+        """The plant parameters and the input modifiers (skew, offset, compliance, bank)."""
         d = self.data
-        ch = self.channel
-        base, eff = self._vehicle_values(terms, nl, fixed)
-        cols = [(i, p.name) for i, t in enumerate(terms) for p in t.params if p.linear]
-        lag_tau = None
-        for i, t in enumerate(terms):
-            if t.effect == "first_order_lag":
-                lag_tau = nl[(i, "tau_s")]
+        g = {}
+        for (i, n), v in nl.items():
+            g[(terms[i].effect, terms[i].target, n)] = v
+        ratio = g.get(("base", "single_track", "ratio"), d.ratio)
+        mu = g.get(("tire_saturation", "", "inv_mu"), 0.0)
+        mu = math.inf if mu <= 0 else 1.0 / mu
+        p = PlantParams(
+            wheelbase=d.L,
+            a=g.get(("base", "single_track", "a"), d.a),
+            k2=g.get(("base", "single_track", "k2"), d.k2),
+            steering_ratio=ratio,
+            cf=g[("base", "single_track", "cf")],
+            cr=g[("base", "single_track", "cr")],
+            relaxation_length=g.get(("tire_relaxation", "", "sigma_m"), 0.0),
+            mu_f=mu,
+            mu_r=mu,
+            cf_speed_slope=g.get(("speed_dependent_understeer", "", "cf_speed_slope"), 0.0),
+            steering_play=g.get(("steering_friction", "", "play_rad"), 0.0),
+        )
+        mods = {
+            "tau": g.get(("time_delay", "delta_sw", "tau_s"), 0.0),
+            "offset": g.get(("sensor_bias", "delta_sw", "bias"), 0.0),
+            "k_c": g.get(("steering_compliance", "T_sw", "k_c"), 0.0),
+            "bank": {
+                k: v for (e, _t, k), v in g.items() if e == "road_bank"
+            },
+        }
+        return p, mods
+
+    def simulate_run(self, k: int, p: PlantParams, mods: dict) -> dict[str, np.ndarray]:
+        """Free-run outputs of run ``k`` over the whole run, at the identification rate."""
+        d = self.data
+        run = d.runs[k]
+        bank = mods["bank"].get("bank_rad", mods["bank"].get(f"bank_rad_{run.id}", 0.0))
+        key = (k, p, mods["tau"], mods["offset"], mods["k_c"], bank)
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        fs0 = d.fs0
+        t0 = np.arange(run.raw["delta_sw"].size) / fs0
+        dsw = run.raw["delta_sw"]
+        if mods["tau"]:
+            # the CAN steering angle is late (tau > 0) against the IMU: the car saw it earlier
+            dsw = np.interp(t0 + mods["tau"], t0, dsw)
+        dsw = dsw - mods["offset"]
+        if mods["k_c"] and d.has_tsw:
+            dsw = dsw - mods["k_c"] * p.steering_ratio * run.raw["T_sw"]
+        out = simulate_vehicle(p, dsw, run.raw["v"], fs0, bank)
+        res = {ch: d.decimate(out[ch]) for ch in ("r", "ay", "beta")}
+        if len(self._cache) > 512:
+            self._cache.clear()
+        self._cache[key] = res
+        return res
+
+    def full_design(self, terms, nl) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """(y0, X) per segment over the WHOLE run (the estimation part is the first n_est)."""
+        d = self.data
+        p, mods = self.plant(terms, nl)
+        lin = [(i, q.name) for i, t in enumerate(terms) for q in t.params if q.linear]
         y0s, Xs = [], []
-        for run in d.runs:
-            sims = self._sims(run, base, eff)
-            n = run.t.size
-            X = np.zeros((n, len(cols)))
-            if ch == "r":
-                y0 = np.zeros(n) if self.ratio is None else sims["r_dsw"] / self.ratio
-            else:
-                g = base["gain"]
-                y0 = g * sims["ay_dsw"]
-                for t, v in eff:
-                    if t.effect == "sensor_bias" and t.target == "delta_sw":
-                        y0 = y0 + v["bias"] * sims["ay_one"]
-                    if t.effect == "steering_compliance" and d.has_tsw:
-                        y0 = y0 + v["k_c"] * sims["ay_tsw"]
-            for j, (i, pname) in enumerate(cols):
-                X[:, j] = self._column(run, terms[i], pname, sims, y0)
-            if lag_tau:
-                y0 = _lag(y0, lag_tau, d.fs)
-                X = _lag(X, lag_tau, d.fs)
+        sims = {}
+        for k, ch in self.segs:
+            run = d.runs[k]
+            if k not in sims:
+                sims[k] = self.simulate_run(k, p, mods)
+            y0 = sims[k][ch].copy()
+            n = y0.size
+            X = np.zeros((n, len(lin)))
+            for j, (i, _pname) in enumerate(lin):
+                t = terms[i]
+                if t.channel != ch:
+                    continue
+                X[:, j] = self._column(run, t, sims[k], ch)
+            lag = next(
+                (nl[(i, "tau_s")] for i, t in enumerate(terms)
+                 if t.effect == "first_order_lag" and t.channel == ch),
+                0.0,
+            )  # fmt: skip
+            if lag:
+                y0 = _lag(y0, lag, d.fs)
+                if X.shape[1]:
+                    X = _lag(X, lag, d.fs)
             y0s.append(y0)
             Xs.append(X)
         return y0s, Xs
 
-    def _column(self, run: VRun, t: Term, pname: str, sims, y0=None) -> np.ndarray:
-        ch = self.channel
-        if t.effect == "coupling" and t.target == "roll":
-            return y0  # body roll tilts the sensor: g phi, phi proportional to ay
-        if t.effect == "base":
-            return sims[f"{ch}_dsw"]
+    def _column(self, run: VRun, t: Term, sim: dict, ch: str) -> np.ndarray:
+        n_est = run.n_est
         if t.effect == "sensor_bias":
-            if t.target == "delta_sw":
-                return sims[f"{ch}_one"]  # x (gain * -delta_0): reported as delta_0
             return np.ones(run.t.size)
-        if t.effect == "steering_compliance":
-            return sims[f"{ch}_tsw"]
-        if t.effect == "coupling":
-            return run.sig[t.target]
         if t.effect == "drift":
-            return drift_column(run.t)
-        raise KeyError(f"no column for {t.effect}.{pname}")
+            return run.t - run.t[:n_est].mean()
+        if t.effect == "coupling" and t.target == "roll":
+            return sim[ch]
+        if t.effect == "coupling":
+            return run.sig[t.target] - run.sig[t.target][:n_est].mean()
+        if t.effect == "imu_misalignment":
+            return run.sig[t.target]
+        raise KeyError(f"no column for {t.effect}")
+
+    def design(self, terms, nl, fixed):
+        y0s, Xs = self.full_design(terms, nl)
+        ns = [self.data.runs[k].n_est for k, _ in self.segs]
+        return [a[:n] for a, n in zip(y0s, ns, strict=True)], [
+            a[:n] for a, n in zip(Xs, ns, strict=True)
+        ]
 
     def noise(self, terms, nl, residual, base):
-        if residual is None:
-            return base if base is not None else NoiseModel(np.ones(1), np.zeros(0), 1.0, self.fs)
-        return fit_noise(residual, self.fs, p_max=P_VEH)
+        return self._noise
 
-    # -- diagnosis ------------------------------------------------------------------------
+    def full_prediction(self, fit: ChannelFit) -> list[np.ndarray]:
+        """Free-run prediction of every segment over its whole run."""
+        nl, beta = {}, []
+        lin_names = [(i, q.name) for i, t in enumerate(fit.terms) for q in t.params if q.linear]
+        for j, nm in enumerate(fit.names):
+            if nm not in lin_names:
+                nl[nm] = float(fit.theta[j])
+        beta = np.array([fit.theta[fit.names.index(nm)] for nm in lin_names])
+        y0s, Xs = self.full_design(fit.terms, nl)
+        return [a + (X @ beta if beta.size else 0.0) for a, X in zip(y0s, Xs, strict=True)]
+
+    def validation_by_output(self, fit: ChannelFit) -> dict[str, float]:
+        """Free-run NRMSE on the held-out tails, per output."""
+        pred = self.full_prediction(fit)
+        out = {}
+        for ch in self.outputs:
+            ys, ps = [], []
+            for (k, c), yh in zip(self.segs, pred, strict=True):
+                if c != ch:
+                    continue
+                run = self.data.runs[k]
+                ys.append(run.sig[ch][run.n_est :])
+                ps.append(yh[run.n_est :])
+            out[ch] = nrmse(ys, ps)
+        return out
+
+    def validation_error(self, fit: ChannelFit) -> float | None:
+        """Mean over the outputs of the held-out free-run NRMSE."""
+        v = self.validation_by_output(fit)
+        return float(np.mean(list(v.values())))
+
+    def split(self, segs: list[np.ndarray]) -> dict[str, list[np.ndarray]]:
+        out: dict[str, list[np.ndarray]] = {ch: [] for ch in self.outputs}
+        for (_, ch), s in zip(self.segs, segs, strict=True):
+            out[ch].append(s)
+        return out
+
+    # -- diagnosis ---------------------------------------------------------------------------
     def diagnose(self, fit: ChannelFit) -> Diagnosis:
         d = self.data
-        nz = fit.noise
-        ch = self.channel
-        s2 = fit.rss / max(fit.n, 1)
+        nz = self._noise
+        L = nz.lag
+        white = self.split(fit.white)
+        pred = self.split(fit.prediction)
         tests: list[tuple[float, Finding]] = []
-        for run, e in zip(d.runs, fit.residual, strict=True):
-            B = np.column_stack([np.ones(run.t.size), run.t - run.t.mean()])
-            Bw = nz.whiten(B)
-            ew = nz.whiten(e)
-            Gi = gram_pinv(Bw)
-            c = Gi @ (Bw.T @ ew)
-            cov = s2 * Gi
-            if fit.fixed_cov is not None and fit.fixed_cov.size:
-                S = fit.split_white(fit.fixed_sens)[d.runs.index(run)]
-                A = Gi @ (Bw.T @ S)
-                cov = cov + A @ fit.fixed_cov @ A.T
-            p = wald_p(c[:1], cov[:1, :1])
-            tests.append(
-                (
-                    p,
-                    Finding(
-                        "mean", ch, f"residual mean {c[0]:.3g} in run '{run.id}'", p, 0.0, run.id
-                    ),
-                )
-            )
-            p = wald_p(c[1:2], cov[1:2, 1:2])
-            tests.append(
-                (p, Finding("trend", ch, f"residual trend in run '{run.id}'", p, 0.0, run.id))
-            )
-        lb_q, lb_p = ljung_box(fit.white, lags=25, dof=nz.order)
-        tests.append(
-            (lb_p, Finding("whiteness", ch, "whitened residual not white (Ljung-Box)", lb_p))
-        )
-        u = [r.sig["delta_sw"][nz.lag :] for r in d.runs]
-        ccf, bound, ccf_p = ccf_test(fit.white, u, maxlag=20)
-        tests.append(
-            (ccf_p, Finding("forcing", ch, "residual-steering cross-correlation (Ljung)", ccf_p))
-        )
-        # residual against the other measured channels (frame misalignment, crosstalk)
-        for other in ("ax",):
-            if other == ch or not all(other in r.sig for r in d.runs):
-                continue
-            uo = [nz.whiten(r.sig[other] - r.sig[other].mean()) for r in d.runs]
-            _, _, po = ccf_test(fit.white, uo, maxlag=0)
-            tests.append((po, Finding("forcing", ch, f"residual correlated with {other}", po)))
-        # residual against the steering rate scaled by speed: the signature of a skew/lag
-        ur = [
-            np.gradient(r.sig["delta_sw"], 1 / d.fs)[nz.lag :] * r.sig["v"][nz.lag :]
-            for r in d.runs
-        ]
-        ccf2, _, ccf2_p = ccf_test(fit.white, ur, maxlag=5)
-        tests.append(
-            (ccf2_p, Finding("forcing", ch, "residual-steering-rate cross-correlation", ccf2_p))
-        )
-        nper = int(min(256, min(w.size for w in fit.white)))
-        peaks, f_psd, psd = psd_peaks(
-            fit.white, self.fs, nper, alpha=ALPHA, fmin=0.2, smooth_bins=15
-        )
-        for pk in peaks:
-            if pk.ratio >= 1.5:
-                tests.append(
-                    (
-                        pk.p_value,
-                        Finding(
-                            "spectral",
-                            ch,
-                            f"residual PSD peak at {pk.f_hz:.2f} Hz",
-                            pk.p_value,
-                            pk.f_hz,
-                        ),
-                    )
-                )
+        summary: dict[str, float] = {}
+        arrays: dict = {}
+
+        def regress(ch, cols_by_run, fam, desc, run=None):
+            """Wald p of the whitened residual on whitened columns (one per run or pooled)."""
+            Xw = np.concatenate([nz.whiten_channel(ch, c) for c in cols_by_run])
+            if Xw.ndim == 1:
+                Xw = Xw[:, None]
+            e = np.concatenate(white_for(ch, run))
+            if not np.any(Xw):
+                return 1.0
+            G = Xw.T @ Xw
+            c = np.linalg.lstsq(G, Xw.T @ e, rcond=None)[0]
+            s2 = float(np.mean((e - Xw @ c) ** 2))
+            p = wald_p(c, s2 * np.linalg.pinv(G))
+            tests.append((p, Finding(fam, ch, desc, p, None, run)))
+            return p
+
+        def white_for(ch, run=None):
+            if run is None:
+                return white[ch]
+            k = [r.id for r in d.runs].index(run)
+            return [white[ch][k]]
+
+        for ch in self.outputs:
+            est = [r.n_est for r in d.runs]
+            for k, run in enumerate(d.runs):
+                n = est[k]
+                regress(ch, [np.ones(n)], "mean", f"{ch} residual mean in run '{run.id}'", run.id)
+                regress(ch, [run.t[:n] - run.t[:n].mean()], "trend",
+                        f"{ch} residual trend in run '{run.id}'", run.id)  # fmt: skip
+            lb_q, lb_p = ljung_box(white[ch], lags=25, dof=0)
+            tests.append((lb_p, Finding("whiteness", ch, f"{ch}: whitened residual not white "
+                                        "(Ljung-Box)", lb_p)))  # fmt: skip
+            u = [r.sig["delta_sw"][L : r.n_est] for r in d.runs]
+            ccf, bound, ccf_p = ccf_test(white[ch], u, maxlag=20)
+            tests.append((ccf_p, Finding("forcing", ch, f"{ch}: residual-steering "
+                                         "cross-correlation", ccf_p)))  # fmt: skip
+            ur = [
+                (np.gradient(r.sig["delta_sw"], 1 / d.fs) * r.sig["v"])[L : r.n_est]
+                for r in d.runs
+            ]
+            _, _, ccf2_p = ccf_test(white[ch], ur, maxlag=5)
+            tests.append((ccf2_p, Finding("forcing", ch, f"{ch}: residual-steering-rate "
+                                          "cross-correlation", ccf2_p)))  # fmt: skip
+            summary[f"{ch}.ljung_box_p"] = float(lb_p)
+            summary[f"{ch}.ccf_p"] = float(ccf_p)
+            arrays[f"{ch}.ccf"] = ccf
+            arrays[f"{ch}.ccf_bound"] = bound
+            if ch == "ay" and d.has_ax:
+                p = regress(ch, [r.sig["ax"][: r.n_est] - r.sig["ax"][: r.n_est].mean()
+                                 for r in d.runs], "forcing", "ay residual correlated with ax")  # fmt: skip
+            if ch == "r":
+                for src in ("p", "q"):
+                    if all(src in r.sig for r in d.runs):
+                        p = regress(ch, [r.sig[src][: r.n_est] for r in d.runs], "geometry",
+                                    f"yaw-rate residual correlated with the {src} rate")  # fmt: skip
+                        summary[f"r.{src}_p"] = float(p)
+            # saturation: the linear model's error grows with |ay| (odd in ay)
+            ay_hat = pred["ay"] if "ay" in pred else None
+            if ay_hat is not None:
+                cols = [y * np.abs(y) for y in (pred[ch] if ch == "ay" else ay_hat)]
+                p = regress(ch, cols, "amplitude", f"{ch} residual grows with |ay| "
+                            "(saturation signature)")  # fmt: skip
+                summary[f"{ch}.amplitude_p"] = float(p)
+                arrays[f"{ch}.ay_bins"] = _bins(
+                    np.concatenate([np.abs(y) for y in ay_hat]),
+                    np.concatenate([fit.residual[j] for j, (_, c) in enumerate(self.segs)
+                                    if c == ch]),
+                )  # fmt: skip
+            # on-centre friction: residual against the sign of the steering rate near centre
+            cols = []
+            for r in d.runs:
+                ds = r.sig["delta_sw"][: r.n_est]
+                thr = 0.25 * np.std(ds)
+                rate = np.gradient(ds, 1 / d.fs)
+                cols.append(np.sign(rate) * (np.abs(ds) < thr) * r.sig["v"][: r.n_est])
+            p = regress(ch, cols, "hysteresis", f"{ch} residual follows the sign of the "
+                        "steering rate near centre")  # fmt: skip
+            summary[f"{ch}.hysteresis_p"] = float(p)
+            # speed-dependent gain: residual ~ prediction x (v - mean v)
+            vm = np.mean(np.concatenate([r.sig["v"][: r.n_est] for r in d.runs]))
+            cols = [y * (r.sig["v"][: r.n_est] - vm) for y, r in zip(pred[ch], d.runs,
+                                                                      strict=True)]  # fmt: skip
+            p = regress(ch, cols, "speed", f"{ch} residual gain changes with speed")
+            summary[f"{ch}.speed_p"] = float(p)
+            nper = int(min(256, min(w.size for w in white[ch])))
+            peaks, f_psd, psd = psd_peaks(white[ch], self.fs, nper, alpha=ALPHA, fmin=0.2,
+                                          smooth_bins=15)  # fmt: skip
+            for pk in peaks:
+                if pk.ratio >= 1.5:
+                    tests.append((pk.p_value, Finding("spectral", ch, f"{ch} residual PSD peak "
+                                  f"at {pk.f_hz:.2f} Hz", pk.p_value, pk.f_hz)))  # fmt: skip
         adj = holm([p for p, _ in tests])
         findings = [
             replace(f, p_value=float(q)) for (p, f), q in zip(tests, adj, strict=True) if q < ALPHA
         ]
-        summary = {
-            "ljung_box_p": float(lb_p),
-            "ccf_p": float(ccf_p),
-            "ccf_rate_p": float(ccf2_p),
-            "mean_p": float(min(p for p, f in tests if f.family == "mean")),
-            "trend_p": float(min(p for p, f in tests if f.family == "trend")),
-        }
-        return Diagnosis(
-            ch, findings, summary, {"ccf": ccf, "ccf_bound": bound, "psd_f": f_psd, "psd": psd}
-        )
+        summary["ljung_box_p"] = min(v for k, v in summary.items() if k.endswith("ljung_box_p"))
+        summary["ccf_p"] = min(v for k, v in summary.items() if k.endswith(".ccf_p"))
+        summary["mean_p"] = float(min(p for p, f in tests if f.family == "mean"))
+        summary["trend_p"] = float(min(p for p, f in tests if f.family == "trend"))
+        return Diagnosis(self.channel, findings, summary, arrays)
 
+    # -- candidates --------------------------------------------------------------------------
     def candidates(self, fit: ChannelFit, diag: Diagnosis) -> list[Term]:
-        have = {(t.effect, t.target) for t in fit.terms}
-        if self.yaw_fit is not None:
-            have |= {(t.effect, t.target) for t in self.yaw_fit.terms if carried(t)}
+        have = {(t.effect, t.channel, t.target) for t in fit.terms}
         out = []
         for spec in effects_for("vehicle_test", diag.families()):
             for term in self.make_terms(spec.name):
-                if (term.effect, term.target) not in have:
+                if (term.effect, term.channel, term.target) not in have:
                     out.append(term)
         return out
 
     def make_terms(self, effect: str) -> list[Term]:
         d = self.data
-        ch = self.channel
+        outs = self.outputs
         if effect == "sensor_bias":
-            out = [Term(effect, ch, ch, (Param("bias", 0.0),), primary="bias")]
-            if ch == "r":
-                out.append(Term(effect, ch, "delta_sw", (Param("bias", 0.0),), primary="bias"))
+            out = [Term(effect, ch, ch, (Param("bias", 0.0),), primary="bias") for ch in outs]
+            out.append(Term(effect, "r", "delta_sw",
+                            (_p("bias", 0.0, -0.5, 0.5, (-0.01, 0.0, 0.01), "rad"),),
+                            primary="bias"))  # fmt: skip
             return out
-        if effect == "time_delay" and ch == "r":
+        if effect == "time_delay":
             grid = (-0.1, -0.04, 0.0, 0.04, 0.1, 0.2)
-            return [
-                Term(
-                    effect,
-                    ch,
-                    "delta_sw",
-                    (Param("tau_s", 0.0, -0.3, 0.5, False, grid, "s"),),
-                    primary="tau_s",
-                )
-            ]
+            return [Term(effect, "r", "delta_sw", (_p("tau_s", 0.0, -1.0, 1.0, grid, "s"),),
+                         primary="tau_s")]  # fmt: skip
         if effect == "first_order_lag":
             return [
-                Term(
-                    effect,
-                    ch,
-                    ch,
-                    (Param("tau_s", 0.05, 0.0, 0.5, False, (0.02, 0.06, 0.15), "s"),),
-                    primary="tau_s",
-                )
-            ]
-        if effect == "tire_relaxation" and ch == "r":
-            return [
-                Term(
-                    effect,
-                    ch,
-                    "",
-                    (Param("sigma_m", 0.5, 0.05, 5.0, False, (0.3, 0.8, 2.0), "m"),),
-                    primary="sigma_m",
-                )
-            ]
-        if effect == "steering_compliance" and ch == "r" and d.has_tsw:
-            return [Term(effect, ch, "T_sw", (Param("k_c", 0.0),), primary="k_c")]
-        if effect == "coupling" and ch == "ay":
-            out = [coupling_term(ch, "roll")]
+                Term(effect, ch, ch, (_p("tau_s", 0.05, 1e-4, 1.0, (0.02, 0.06, 0.15), "s"),),
+                     primary="tau_s")
+                for ch in outs
+            ]  # fmt: skip
+        if effect == "tire_relaxation":
+            return [Term(effect, "r", "", (_p("sigma_m", 0.5, 1e-3, 8.0, (0.3, 0.8, 2.0), "m"),),
+                         primary="sigma_m")]  # fmt: skip
+        if effect == "tire_saturation":
+            return [Term(effect, "r", "", (_p("inv_mu", 0.5, 0.0, 5.0, (0.3, 0.7, 1.2), "1"),),
+                         primary="inv_mu")]  # fmt: skip
+        if effect == "road_bank":
+            if len(d.runs) == 1:
+                names = ["bank_rad"]
+            else:
+                names = [f"bank_rad_{r.id}" for r in d.runs]
+            ps = tuple(_p(n, 0.0, -0.3, 0.3, (-0.02, 0.0, 0.02), "rad") for n in names)
+            return [Term(effect, "r", "", ps, primary=names[0])]
+        if effect == "steering_friction":
+            return [Term(effect, "r", "", (_p("play_rad", 0.01, 0.0, 0.3, (0.005, 0.02, 0.05),
+                                              "rad"),), primary="play_rad")]  # fmt: skip
+        if effect == "speed_dependent_understeer":
+            return [Term(effect, "r", "", (_p("cf_speed_slope", 0.0, -0.05, 0.05,
+                                              (-0.01, 0.0, 0.01), "1/(m/s)"),),
+                         primary="cf_speed_slope")]  # fmt: skip
+        if effect == "steering_compliance" and d.has_tsw:
+            return [Term(effect, "r", "T_sw", (_p("k_c", 0.001, 0.0, 0.05, (0.001, 0.003), "rad/(N m)"),),
+                         primary="k_c")]  # fmt: skip
+        if effect == "coupling" and "ay" in outs:
+            out = [coupling_term("ay", "roll")]
             if d.has_ax:
-                out.append(coupling_term(ch, "ax"))
+                out.append(coupling_term("ay", "ax"))
             return out
+        if effect == "imu_misalignment":
+            return [
+                Term(effect, "r", src, (Param("e", 0.0),), primary="e")
+                for src in ("p", "q")
+                if all(src in r.sig for r in d.runs)
+            ]
         if effect == "drift":
-            return [drift_term(ch)]
+            return [drift_term(ch) for ch in outs]
         return []
 
+    # -- priors (no hard caps) ---------------------------------------------------------------
+    def prior_key(self, t: Term, name: str) -> str:
+        if t.effect == "base":
+            return {"ratio": "steering_ratio"}.get(name, name)
+        if t.effect == "road_bank":
+            return "road_bank.bank_rad"
+        if t.effect in ("sensor_bias", "coupling"):
+            return f"{t.effect}/{t.target}.{name}"
+        return f"{t.effect}.{name}"
+
+    def prior_value(self, t: Term, name: str, v: float) -> float:
+        if t.effect == "tire_saturation":
+            return 1.0 / v if v > 0 else math.inf
+        return v
+
+    def outside_priors(self, fit: ChannelFit, ti_list) -> list[str]:
+        bad = []
+        for ti in ti_list:
+            t = fit.terms[ti]
+            for n, v in fit.term_values(ti).items():
+                key = self.prior_key(t, n)
+                pname = "mu" if t.effect == "tire_saturation" else n
+                key = key.replace(".inv_mu", ".mu")
+                if key not in self.priors:
+                    continue
+                lo, hi = self.priors[key][:2]
+                x = self.prior_value(t, n, v)
+                if not lo <= x <= hi:
+                    bad.append(f"{key} = {x:.4g} outside the prior [{lo:g}, {hi:g}] ({pname})")
+        return bad
+
     def plausible(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
-        t = fit.terms[ti]
-        v = fit.term_values(ti)
-        if self.channel == "r" and (0, "cf") in fit.names:
-            # the augmented model must stay a plausible car: stiffnesses inside their range
-            # (not on a bound) and not oversteering
-            cf, cr = fit.value(0, "cf"), fit.value(0, "cr")
-            d = self.data
-            kus = (d.b / cf - d.a / cr) / d.L
-            lo, hi = CF_RANGE
-            if not (lo * 1.01 < cf < hi * 0.99 and lo * 1.01 < cr < hi * 0.99):
-                return False, f"cornering stiffnesses driven to a bound (cf {cf:.0f}, cr {cr:.0f})"
-            if kus < 0:
-                return (
-                    False,
-                    f"the augmented model oversteers (K_us {np.degrees(kus) * 9.81:.2f} deg/g)",
-                )
-        if t.effect == "time_delay" and abs(v["tau_s"]) > 0.3:
-            return False, "skew beyond 0.3 s"
-        if t.effect == "first_order_lag" and not 0 < v["tau_s"] < 0.5:
-            return False, "lag outside (0, 0.5 s)"
-        if t.effect == "tire_relaxation" and not 0.05 < v["sigma_m"] < 3.0:
-            return False, f"relaxation length {v['sigma_m']:.2g} m outside 0.05-3 m"
-        if t.effect == "coupling" and t.target == "ax" and abs(v["kappa"]) > 0.35:
-            return False, "misalignment beyond 20 deg"
-        if t.effect == "coupling" and t.target == "roll" and not 0 < v["kappa"] < 0.25:
-            return False, "roll tilt of the sensor must add 0-25 % to ay (roll gradient 0-14 deg/g)"
-        if t.effect == "steering_compliance" and not v["k_c"] < 0:
-            return False, "compliance must reduce the road-wheel angle (k_c > 0)"
-        if t.effect == "sensor_bias" and t.target == "r" and abs(v["bias"]) > 0.1:
-            return False, "yaw-rate bias beyond 0.1 rad/s"
-        if t.effect == "sensor_bias" and t.target == "ay" and abs(v["bias"]) > 2.0:
-            return False, "lateral-acceleration bias beyond 2 m/s^2"
-        if t.effect == "sensor_bias" and t.target == "delta_sw":
-            g = fit.value(0, "gain")
-            d0 = -v["bias"] / g
-            if abs(d0) > np.radians(10):
-                return False, "steering offset beyond 10 deg"
+        bad = self.outside_priors(fit, [0, ti])
+        if bad:
+            return False, "prior decided: " + "; ".join(bad)
         return True, ""
 
 
-VEHICLE_LEVEL = ("time_delay", "tire_relaxation", "steering_compliance")
-
-
-def carried(t: Term) -> bool:
-    """Effects found on the yaw rate that belong to the vehicle (or its steering input) and
-    so also shape the lateral-acceleration prediction."""
-    return t.effect in VEHICLE_LEVEL or (t.effect == "sensor_bias" and t.target == "delta_sw")
-
-
-def _lag(x: np.ndarray, tau: float, fs: float) -> np.ndarray:
-    """First-order lag 1/(1 + tau s), exact for a piecewise-constant input."""
-    a = np.exp(-1.0 / (fs * max(tau, 1e-9)))
-    return (
-        signal.lfilter([1 - a], [1, -a], x, axis=0, zi=None)
-        if x.ndim == 1
-        else signal.lfilter([1 - a], [1, -a], x, axis=0)
-    )
+def _bins(x: np.ndarray, e: np.ndarray, nb: int = 4) -> dict:
+    """Residual rms in |ay| quartile bins (the saturation diagnostic's figure)."""
+    edges = np.quantile(x, np.linspace(0, 1, nb + 1))
+    rms = []
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        sel = (x >= lo) & (x <= hi)
+        rms.append(float(np.sqrt(np.mean(e[sel] ** 2))) if np.any(sel) else float("nan"))
+    return {"edges": [float(v) for v in edges], "residual_rms": rms}
 
 
 # ----------------------------------------------------------------------------- session
 
 
 class VehicleSession:
-    """Vehicle-test identification (a :class:`~.protocols.Session`): the yaw rate, then ay."""
+    """Vehicle-test identification (a :class:`~.protocols.Session`): one joint problem."""
 
     kind = "vehicle_test"
 
-    def __init__(self, bundle: Bundle, model: str):
+    def __init__(self, bundle: Bundle, model: str, priors: Mapping | None = None):
         if model != "single_track":
             raise ValueError(f"vehicle tests are identified with 'single_track', not {model!r}")
         self.bundle = bundle
         self.model = model
         self.data = VehicleData(bundle)
-        self.yaw = VehicleChannel(self.data, "r")
-        self.problems = [self.yaw]
-        self.channels = ["r", "ay"]
+        self.problem = VehicleProblem(self.data, priors)
+        self.problems = [self.problem]
+        self.channels = list(self.data.outputs)
+
+    def set_priors(self, priors: Mapping[str, tuple]) -> None:
+        """Override the stated priors (:data:`PRIORS` keys; values (lower, upper))."""
+        for k, v in priors.items():
+            if k not in PRIORS:
+                raise ValueError(f"unknown prior {k!r}: allowed {', '.join(PRIORS)}")
+            lo, hi = float(v[0]), float(v[1])
+            if not lo < hi:
+                raise ValueError(f"prior {k!r}: lower {lo} must be below upper {hi}")
+            self.problem.priors[k] = (lo, hi, "set by the caller")
 
     def run_loop(self, max_steps: int, log: Log = None) -> LoopResult:
-        """The loop on the yaw rate first (it carries the dynamics), then on ay predicted with
-        the yaw-rate model (its vehicle-level effects included)."""
-        res_r = close_loop([self.yaw], max_steps=max_steps, log=log)
-        self.ay = VehicleChannel(self.data, "ay", res_r.final["r"])
-        self.problems = [self.yaw, self.ay]
-        res_a = close_loop([self.ay], max_steps=max_steps, log=log)
-        return LoopResult(
-            base={**res_r.base, **res_a.base},
-            base_diag={**res_r.base_diag, **res_a.base_diag},
-            final={**res_r.final, **res_a.final},
-            final_diag={**res_r.final_diag, **res_a.final_diag},
-            steps=res_r.steps + res_a.steps,
-            attempts=res_r.attempts + res_a.attempts,
-        )
+        return close_loop([self.problem], max_steps=max_steps, log=log)
 
     def nrmse(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
-        out = {}
-        for p in self.problems:
-            if p.channel in fits:
-                out[p.channel] = nrmse(p.observations(), fits[p.channel].prediction)
+        """Per-output NRMSE on the estimation part (what the fit saw)."""
+        f = fits.get(self.problem.channel)
+        if f is None:
+            return {}
+        y = self.problem.split(self.problem.observations())
+        p = self.problem.split(f.prediction)
+        out = {ch: nrmse(y[ch], p[ch]) for ch in self.problem.outputs}
+        out[self.problem.channel] = float(np.mean(list(out.values())))
         return out
 
     def nrmse_groups(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
@@ -677,215 +812,182 @@ class VehicleSession:
         t = fit.terms[ti]
         vals = fit.term_values(ti)
         cis = {n: list(fit.ci95(ti, n)) for n in vals}
-        if t.effect == "base" and t.channel == "r":
-            g = vals["gain"]
-            i = fit.names.index((ti, "gain"))
-            sg = np.sqrt(fit.cov[i, i])
-            d = self.data
+        d = self.data
+        if t.effect == "base":
+            ratio = vals.get("ratio", d.ratio)
             cf, cr = vals["cf"], vals["cr"]
-            kus = (d.b / cf - d.a / cr) / d.L
+            a = vals.get("a", d.a)
+            b = d.L - a
+            kus = (b / cf - a / cr) / d.L
             out = {
-                "steering_ratio": 1 / g,
+                "steering_ratio": ratio,
                 "cf_per_mass": cf,
                 "cr_per_mass": cr,
                 "understeer_gradient_rad_per_mps2": kus,
             }
-            ci = {
-                "steering_ratio": [1 / (g + 1.96 * sg), 1 / max(g - 1.96 * sg, 1e-9)],
-                "cf_per_mass": cis["cf"],
-                "cr_per_mass": cis["cr"],
-            }
+            ci = {"cf_per_mass": cis["cf"], "cr_per_mass": cis["cr"]}
+            if "ratio" in vals:
+                ci["steering_ratio"] = cis["ratio"]
+            for n in ("k2", "a"):
+                if n in vals:
+                    out[n] = vals[n]
+                    ci[n] = cis[n]
             return out, ci
         if t.effect == "sensor_bias" and t.target == "delta_sw":
-            g = fit.value(0, "gain")
-            d0 = -vals["bias"] / g
+            return {"bias_rad": vals["bias"]}, {"bias_rad": cis["bias"]}
+        if t.effect == "sensor_bias" and t.target == "ay":
+            b = vals["bias"]
             lo, hi = cis["bias"]
-            return {"bias_rad": d0}, {"bias_rad": sorted([-lo / g, -hi / g])}
-        if t.effect == "steering_compliance":
-            lo, hi = cis["k_c"]
-            return {"k_c": -vals["k_c"]}, {"k_c": [-hi, -lo]}
+            tilt = lambda x: math.degrees(math.asin(max(-1.0, min(1.0, x / G))))  # noqa: E731
+            return (
+                {"bias": b, "tilt_deg_equivalent": tilt(b)},
+                {"bias": cis["bias"], "tilt_deg_equivalent": [tilt(lo), tilt(hi)]},
+            )
+        if t.effect == "tire_saturation":
+            s = vals["inv_mu"]
+            lo, hi = cis["inv_mu"]
+            mu = 1.0 / s if s > 0 else math.inf
+            return (
+                {"mu": mu, "inv_mu": s},
+                {"mu": [1.0 / hi if hi > 0 else math.inf, 1.0 / lo if lo > 0 else math.inf],
+                 "inv_mu": [lo, hi]},
+            )  # fmt: skip
+        if t.effect == "road_bank":
+            out = dict(vals)
+            ci = dict(cis)
+            for n in list(vals):
+                out[n.replace("_rad", "_deg")] = math.degrees(vals[n])
+                ci[n.replace("_rad", "_deg")] = [math.degrees(x) for x in cis[n]]
+            return out, ci
+        if t.effect == "imu_misalignment":
+            e = vals["e"]
+            lo, hi = cis["e"]
+            return (
+                {"e": e, "angle_deg": math.degrees(math.asin(max(-1, min(1, e))))},
+                {"e": [lo, hi], "angle_deg": [math.degrees(math.asin(max(-1, min(1, x))))
+                                              for x in (lo, hi)]},
+            )  # fmt: skip
         return vals, cis
 
     def static_parameters(self) -> dict:
-        """Geometry the model is built on (m, m^2), the identification rate (Hz), the speed
-        range (m/s) and which defaults were used."""
         d = self.data
         return {
             "wheelbase_m": d.L,
             "a_m": d.a,
             "b_m": d.b,
             "k2_m2": d.k2,
+            "declared": dict(d.declared),
             "identification_rate_hz": d.fs,
+            "data_rate_hz": d.fs0,
+            "holdout_fraction": HOLDOUT,
             "speed_range_mps": list(d.speed_range),
             "defaults_used": d.defaults_used,
+            "outputs": list(d.outputs),
         }
 
     def free_fit_reference(self) -> None:
         return None
 
     def evidence(self, step: Step) -> str:
-        dg = step.diag_before
-        bits = [f.description for f in dg.findings[:4]]
-        return "; ".join(bits)
+        return "; ".join(f.description for f in step.diag_before.findings[:4])
 
     def notes(self, result: LoopResult) -> list[str]:
         d = self.data
+        rate = (
+            f"identified at the data's rate {d.fs:g} Hz, inputs held as sampled (ZOH)"
+            if d.q == 1
+            else f"decimated {d.fs0:g} -> {d.fs:g} Hz (zero-phase 8th-order Butterworth); the "
+            "model is simulated at the data's rate and its outputs filtered the same way"
+        )
         notes = [
-            f"signals low-pass filtered (zero phase) and decimated to {d.fs:g} Hz; NRMSE on those",
-            "ay is predicted from the yaw-rate fit (steering ratio, cornering stiffnesses and "
-            "the vehicle-level effects found on r), nothing refitted on ay but its own effects",
+            rate,
+            f"outputs {', '.join(d.outputs)} fitted jointly; the last {HOLDOUT:.0%} of every "
+            "run held out: validation NRMSE is the free-run error there (mean over outputs)",
+            "noise model fitted once per output to a model-free residual, fixed for all "
+            "candidates",
         ]
         if d.defaults_used:
             notes.append("estimated defaults used: " + ", ".join(d.defaults_used))
-        f = result.final.get("r")
+        if d.declared.get("steering_ratio") is not None:
+            notes.append(f"declared steering ratio {d.ratio:g} used (not fitted)")
+        for a in result.attempts:
+            if "prior decided" in a.reason:
+                notes.append(f"{a.term.label}: {a.reason}")
+        f = result.final.get(self.problem.channel)
         if f is not None:
             bad = [n for (i, n), ok in f.identifiable.items() if not ok]
-            for j, (i, n) in enumerate(f.names):
-                if i == 0 and n in ("cf", "cr"):
-                    v, s = f.theta[j], np.sqrt(f.cov[j, j])
-                    if not np.isfinite(s) or s > 0.5 * abs(v):
-                        notes.append(
-                            f"{n} = {v:.3g} +- {1.96 * s:.2g} (95 %): weakly identified by this "
-                            "low-excitation record"
-                        )
             if bad:
-                notes.append("not identifiable in the final yaw model: " + ", ".join(bad))
+                notes.append("not identifiable in the final model: " + ", ".join(map(str, bad)))
         return notes
 
     def figures(self, result: LoopResult) -> list[Figure]:
-        return _figures(self, result)
+        from .vehicle_report import figures
+
+        return figures(self, result)
 
     def extra_sections(self, result: LoopResult) -> dict:
-        """``profiles``: profile likelihoods of the steering ratio and the CAN-IMU skew."""
-        return _profiles(self, result)
+        """``validation`` (held-out free-run NRMSE per output: baseline, each step, final),
+        ``contradictions`` (declared parameters the data contradict), ``profiles``, and
+        ``sideslip`` when beta is logged."""
+        pr = self.problem
+        ch = pr.channel
+        base, fin = result.base[ch], result.final[ch]
+        val = {
+            "definition": f"free-run NRMSE on the last {HOLDOUT:.0%} of every run (held "
+            "out); joint value = mean over the outputs",
+            "baseline": pr.validation_by_output(base),
+            "final": pr.validation_by_output(fin),
+            "steps": [pr.validation_by_output(s.fit_after) for s in result.steps],
+        }
+        out = {"validation": val, "contradictions": contradictions(self, fin)}
+        out.update(_profiles(self, result))
+        if "beta" in pr.outputs:
+            y = pr.split(pr.observations())["beta"]
+            out["sideslip"] = {
+                "nrmse_baseline": nrmse(y, pr.split(base.prediction)["beta"]),
+                "nrmse_final": nrmse(y, pr.split(fin.prediction)["beta"]),
+                "validation_nrmse_final": val["final"]["beta"],
+            }
+        return out
 
 
-UNITS = {"r": "rad/s", "ay": "m/s^2"}  # docs/data_formats.md §1, vehicle_test
-
-
-def _figures(session: VehicleSession, result: LoopResult) -> list[Figure]:
-    from aerohandling.core.report import figure, new_figure
-
-    from .report import plot_residual_acf, plot_residual_ccf
-    from .stats import pooled_psd
-
+def contradictions(session: VehicleSession, fin: ChannelFit) -> list[dict]:
+    """Refit the final structure with each declared parameter free; a 95 % interval that
+    excludes the declared value is a contradiction."""
     d = session.data
-    figs: list[Figure] = []
-    n_ch = len(session.problems)
-    chans = ", ".join(f"{p.channel} in {UNITS.get(p.channel, '-')}" for p in session.problems)
-    fig = new_figure(10, 3.0 * n_ch + 0.6)
-    axes = fig.subplots(n_ch, 1, squeeze=False)
-    for k, p in enumerate(session.problems):
-        ax = axes[k][0]
-        for i, (run, y, yb, yf) in enumerate(zip(
-            d.runs,
-            p.observations(),
-            result.base[p.channel].prediction,
-            result.final[p.channel].prediction,
-            strict=True,
-        )):  # fmt: skip
-            first = i == 0  # one legend entry per line style, not per run
-            ax.plot(run.t, y, color="0.5", lw=0.8, label="measured (filtered)" if first else None)
-            ax.plot(run.t, yb, "r--", lw=0.9, label="single_track" if first else None)
-            ax.plot(run.t, yf, "b-", lw=0.9, label="final" if first else None)
-        ax.set_ylabel(f"{p.channel} [{UNITS.get(p.channel, '-')}]")
-        ax.set_xlabel("t [s]")
-        ax.legend(fontsize=7, loc="upper right")
-    figs.append(("Fits", figure(fig, f"Measured and modelled {chans} against time in s")))
-
-    fig = new_figure(10, 6.4)
-    axes = fig.subplots(2, n_ch, squeeze=False)
-    for k, p in enumerate(session.problems):
-        plot_residual_acf(axes[0][k], p.channel, result, 1.0 / d.fs, "s")
-        plot_residual_ccf(axes[1][k], p.channel, result, 1.0 / d.fs, "s", "steering")
-    figs.append((
-        "Residual autocorrelation and residual-input cross-correlation",
-        figure(fig, "Autocorrelation of the whitened residuals and their cross-correlation "
-               "with the steering input against lag in s, baseline and final, 99 % bounds"),
-    ))  # fmt: skip
-
-    fig = new_figure(10, 3.8)
-    axes = fig.subplots(1, n_ch, squeeze=False)
-    for k, p in enumerate(session.problems):
-        ax = axes[0][k]
-        for name, f_, c in (
-            ("baseline", result.base[p.channel], "r"),
-            ("final", result.final[p.channel], "b"),
-        ):
-            fq, ps, _ = pooled_psd(f_.residual, d.fs, 128)
-            ax.semilogy(fq, ps, c, lw=0.8, label=name + " residual")
-        ax.semilogy(fq, result.final[p.channel].noise.psd(fq), "k--", lw=1, label="noise model")
-        ax.set_title(f"{p.channel}: residual PSD", fontsize=10)
-        ax.set_xlabel("f [Hz]")
-        ax.set_ylabel(f"PSD of the {p.channel} residual [({UNITS.get(p.channel, '-')})\u00b2/Hz]")
-        ax.legend(fontsize=7)
-    figs.append((
-        "Residual PSD",
-        figure(fig, "Power spectral density of the residuals of the baseline and final model "
-               "and of the noise model against frequency in Hz"),
-    ))  # fmt: skip
-
-    # per-frequency gain and phase: steering -> yaw rate, data (H1 estimate) and models
-    fig = new_figure(8, 6.4)
-    axes = fig.subplots(2, 1, squeeze=False)
-    run = d.runs[0]
-    u = run.sig["delta_sw"] - run.sig["delta_sw"].mean()
-    nper = min(256, u.size // 2)
-    for name, y, style in (
-        ("data", session.yaw.observations()[0], "ko"),
-        ("single_track", result.base["r"].prediction[0], "r-"),
-        ("final", result.final["r"].prediction[0], "b-"),
-    ):
-        f, puy = signal.csd(u, y - y.mean(), d.fs, nperseg=nper)
-        _, puu = signal.welch(u, d.fs, nperseg=nper)
-        h = puy / puu
-        sel = (f > 0.05) & (f < 3.0)
-        axes[0][0].semilogy(f[sel], np.abs(h[sel]), style, ms=3, label=name)
-        axes[1][0].plot(f[sel], np.degrees(np.angle(h[sel])), style, ms=3)
-    _, coh = signal.coherence(u, session.yaw.observations()[0], d.fs, nperseg=nper)
-    axes[0][0].set_ylabel("gain |r / delta_sw| [1/s]")
-    axes[1][0].set_ylabel("phase [deg]")
-    axes[0][0].set_xlabel("f [Hz]")
-    axes[1][0].set_xlabel("f [Hz]")
-    axes[0][0].legend(fontsize=7)
-    figs.append((
-        "Per-frequency gain and phase (steering to yaw rate, H1 estimate)",
-        figure(fig, "Gain in 1/s and phase in deg of the yaw rate over the steering-wheel "
-               "angle against frequency in Hz: data (H1 estimate) and models",
-               f"coherence median {np.median(coh[(f > 0.05) & (f < 1.0)]):.2f} below 1 Hz: "
-               "low excitation"),
-    ))  # fmt: skip
-
-    # 'Lissajous': yaw rate against the kinematic yaw rate v delta_sw / (i_s L)
-    fig = new_figure(5.5, 5.2)
-    ax = fig.add_subplot(111)
-    g = result.final["r"].value(0, "gain")
-    kin = g * run.sig["v"] * run.sig["delta_sw"] / d.L
-    ax.plot(kin, session.yaw.observations()[0], ".", ms=2, color="0.5", label="data")
-    ax.plot(kin, result.final["r"].prediction[0], ".", ms=2, color="b", label="final")
-    ax.set_xlabel("kinematic yaw rate v delta_sw / (i_s L) [rad/s]")
-    ax.set_ylabel("yaw rate r [rad/s]")
-    ax.legend(fontsize=7)
-    figs.append((
-        "Yaw rate against the kinematic yaw rate",
-        figure(fig, "Measured and modelled yaw rate in rad/s against the kinematic yaw rate "
-               "v delta_sw / (i_s L) in rad/s"),
-    ))  # fmt: skip
-    return figs
+    out = []
+    for key, pname in (("steering_ratio", "ratio"), ("k2_m2", "k2"), ("a_m", "a")):
+        if key not in d.declared:
+            continue
+        pr = VehicleProblem(d, session.problem.priors, free=(key,), noise=session.problem._noise)
+        terms = pr.base_terms() + fin.terms[1:]
+        start = {}
+        for j, (i, n) in enumerate(fin.names):
+            start[(i, n)] = float(fin.theta[j])
+        f = fit_channel(pr, terms, noise=pr._noise, start=start)
+        v = f.value(0, pname)
+        lo, hi = f.ci95(0, pname)
+        declared = d.declared[key]
+        entry = {
+            "parameter": key,
+            "declared": declared,
+            "identified": v,
+            "ci95": [lo, hi],
+            "contradicted": not lo <= declared <= hi,
+        }
+        if entry["contradicted"]:
+            out.append(entry)
+    return out
 
 
 def _profiles(session: VehicleSession, result: LoopResult) -> dict:
-    """Profile likelihoods on the final yaw-rate structure: the steering ratio held at
-    values from 10 to 35 and the CAN-IMU skew from -0.2 to 0.3 s (every other parameter
-    refitted). Delta = -2 log-likelihood relative to the best grid point; an approximate
-    95 % interval is where Delta < 3.84 (on the grid)."""
-    from .core import fit_channel
-
+    """Profile likelihood of the steering ratio (when not declared) on the final structure:
+    the ratio held at values from 10 to 30, everything else refitted."""
     d = session.data
-    fin = result.final["r"]
-    out: dict = {}
-    base_noise = fin.noise
-    rest = tuple(t for t in fin.terms[1:] if t.effect != "time_delay")
+    pr = session.problem
+    fin = result.final[pr.channel]
+    if d.ratio is not None:
+        return {}
 
     def m2ll(f):
         n_all = sum(y.size for y in f.prediction)
@@ -893,30 +995,18 @@ def _profiles(session: VehicleSession, result: LoopResult) -> dict:
 
     ref = m2ll(fin)
     rows = []
-    for ratio in (12.0, 15.0, 18.0, 21.0, 24.0, 27.0, 30.0, 35.0):
-        q = VehicleChannel(d, "r", steering_ratio=ratio)
-        f = fit_channel(
-            q,
-            q.base_terms() + tuple(t for t in fin.terms[1:]),
-            noise=base_noise,
-            propagate_fixed=False,
+    base = fin.terms[0]
+    for ratio in (10.0, 13.0, 16.0, 19.0, 22.0, 26.0, 30.0):
+        ps = tuple(
+            _p("ratio", ratio, ratio - 1e-9, ratio + 1e-9, (ratio,), "") if p.name == "ratio" else p
+            for p in base.params
         )
+        terms = (replace(base, params=ps),) + fin.terms[1:]
+        start = {nm: float(fin.theta[j]) for j, nm in enumerate(fin.names) if nm != (0, "ratio")}
+        start[(0, "ratio")] = ratio
+        f = fit_channel(pr, terms, noise=fin.noise, start=start, propagate_fixed=False)
         rows.append((ratio, m2ll(f) - ref))
-    out["steering_ratio"] = _interval(rows)
-    rows = []
-    for tau in (-0.1, -0.05, -0.025, 0.0, 0.025, 0.05, 0.075, 0.1, 0.15):
-        term = Term(
-            "time_delay",
-            "r",
-            "delta_sw",
-            (Param("tau_s", tau, tau - 1e-9, tau + 1e-9, False, (tau,), "s"),),
-        )
-        f = fit_channel(
-            session.yaw, (fin.terms[0],) + rest + (term,), noise=base_noise, propagate_fixed=False
-        )
-        rows.append((tau, m2ll(f) - ref))
-    out["can_imu_skew_s"] = _interval(rows)
-    return {"profiles": out}
+    return {"profiles": {"steering_ratio": _interval(rows)}}
 
 
 def _interval(rows):
@@ -931,3 +1021,11 @@ def _interval(rows):
         "approx_95": [float(inside.min()), float(inside.max())] if inside.size else None,
         "at_grid_edge": bool(inside.size and (inside.min() == vals[0] or inside.max() == vals[-1])),
     }
+
+
+def simulate(delta, v, fs, cf, cr, a, b, k2, sigma=0.0, n_sub=None):
+    """(r, ay) of the linear single track for the road-wheel angle ``delta`` (rad) held as
+    sampled (kept for callers of the old API; the shared model underneath)."""
+    p = PlantParams(a + b, a, k2, 1.0, cf, cr, sigma)
+    out = simulate_vehicle(p, np.asarray(delta, float), np.asarray(v, float), fs)
+    return out["r"], out["ay"]
