@@ -346,8 +346,11 @@ class VehicleProblem(ChannelProblem):
         priors: Mapping[str, tuple] | None = None,
         free: tuple[str, ...] = (),
         noise: SegmentNoise | None = None,
+        hold: str = "linear",
     ):
         self.data = data
+        #: input reconstruction between samples (vehicle_plant.simulate_vehicle)
+        self.hold = hold
         self.outputs = list(data.outputs)
         self.channel = "+".join(self.outputs)
         self.fs = data.fs
@@ -437,7 +440,7 @@ class VehicleProblem(ChannelProblem):
         dsw = dsw - mods["offset"]
         if mods["k_c"] and d.has_tsw:
             dsw = dsw - mods["k_c"] * p.steering_ratio * run.raw["T_sw"]
-        out = simulate_vehicle(p, dsw, run.raw["v"], fs0, bank)
+        out = simulate_vehicle(p, dsw, run.raw["v"], fs0, bank, self.hold)
         res = {ch: d.decimate(out[ch]) for ch in ("r", "ay", "beta")}
         if len(self._cache) > 512:
             self._cache.clear()

@@ -68,11 +68,29 @@ def _shared():
     return single_track
 
 
+HOLDS = ("linear", "zoh")
+
+
 def simulate_vehicle(
-    p: PlantParams, delta_sw: np.ndarray, v: np.ndarray, fs: float, bank: float = 0.0
+    p: PlantParams,
+    delta_sw: np.ndarray,
+    v: np.ndarray,
+    fs: float,
+    bank: float = 0.0,
+    hold: str = "linear",
 ) -> dict[str, np.ndarray]:
     """``{"r", "ay", "beta", "delta"}`` at the sample instants for the steering-wheel angle
-    ``delta_sw`` (rad) and speed ``v`` (m/s) sampled at ``fs`` and held over each interval."""
+    ``delta_sw`` (rad) and speed ``v`` (m/s) sampled at ``fs``.
+
+    ``hold``: how the input runs between its samples. ``"linear"`` (default): the log
+    samples a continuous signal (a steering wheel, a speed), reconstructed linearly between
+    samples (error O(h^2)); ``"zoh"``: each sample held over its interval (a simulator's or a
+    controller's output, constant between updates). Measured on a log sampled at 100 Hz from
+    a 1 kHz simulation of a smooth steering input: ZOH fakes a 4 ms input delay and a 12 ms ay
+    lag (dBIC -56 and -44, tests/test_identification_vehicle.py), linear fits to noise level.
+    """
+    if hold not in HOLDS:
+        raise ValueError(f"hold must be one of {HOLDS}, got {hold!r}")
     st = _shared()
     if st is not None and hasattr(st, "SingleTrackParams"):
         sp = st.SingleTrackParams(
@@ -92,12 +110,12 @@ def simulate_vehicle(
             cr_speed_slope=p.cr_speed_slope,
             steering_play=p.steering_play,
         )
-        res = st.simulate(sp, delta_sw, v, fs, bank=bank, hold="zoh")
+        res = st.simulate(sp, delta_sw, v, fs, bank=bank, hold=hold)
         return {"r": res.r, "ay": res.ay, "beta": res.beta, "delta": res.delta}
-    return _local(p, delta_sw, v, fs, bank)
+    return _local(p, delta_sw, v, fs, bank, hold == "linear")
 
 
-def _local(p: PlantParams, delta_sw, v, fs, bank):
+def _local(p: PlantParams, delta_sw, v, fs, bank, linear=True):
     dsw = np.ascontiguousarray(delta_sw, dtype=np.float64)
     v = np.ascontiguousarray(v, dtype=np.float64)
     vmax, vmin = float(np.max(v)), max(float(np.min(v)), 1.0)
@@ -108,7 +126,7 @@ def _local(p: PlantParams, delta_sw, v, fs, bank):
     _kernel(
         dsw, v, 1.0 / fs, n_sub, p.cf, p.cr, p.a, p.b, p.k2, p.steering_ratio,
         p.relaxation_length, p.mu_f, p.mu_r, p.cf_speed_slope, p.cr_speed_slope,
-        p.steering_play, float(bank), out,
+        p.steering_play, float(bank), linear, out,
     )  # fmt: skip
     return {"r": out[1], "ay": out[2], "beta": out[0], "delta": out[3]}
 
@@ -124,10 +142,12 @@ def _force(alpha, c, d):  # pragma: no cover
 
 @numba.njit(cache=True)
 def _kernel(
-    dsw, v, dt, n_sub, cf, cr, a, b, k2, ratio, sigma, mu_f, mu_r, sf, sr, play, bank, out
+    dsw, v, dt, n_sub, cf, cr, a, b, k2, ratio, sigma, mu_f, mu_r, sf, sr, play, bank, linear,
+    out,
 ):  # pragma: no cover
-    """RK4 with the input held over each sample interval; starts from the linear steady
-    state of the first sample (exact without saturation)."""
+    """RK4 with the input held over each sample interval (``linear`` False) or linear
+    between samples (the play acts on the samples, then interpolated); starts from the
+    linear steady state of the first sample (exact without saturation)."""
     n = dsw.size
     L = a + b
     df = mu_f * G * b / L
@@ -164,6 +184,15 @@ def _kernel(
             pos = dsw[i] + half
         d = pos / ratio
         vv = max(v[i], 1.0)
+        d1, v1 = d, vv
+        if linear and i < n - 1:
+            nxt = pos
+            if dsw[i + 1] > pos + half:
+                nxt = dsw[i + 1] - half
+            elif dsw[i + 1] < pos - half:
+                nxt = dsw[i + 1] + half
+            d1 = nxt / ratio
+            v1 = max(v[i + 1], 1.0)
         cfv = cf * (1 + sf * (vv - V_REF))
         crv = cr * (1 + sr * (vv - V_REF))
         if sigma > 0:
@@ -177,8 +206,13 @@ def _kernel(
         out[3, i] = d
         if i == n - 1:
             break
-        for _s in range(n_sub):
+        for s_ in range(n_sub):
             for st in range(4):
+                tau = (s_ + (0.0 if st == 0 else (0.5 if st < 3 else 1.0))) / n_sub
+                dd = d + tau * (d1 - d)
+                vt = vv + tau * (v1 - vv)
+                cfv = cf * (1 + sf * (vt - V_REF))
+                crv = cr * (1 + sr * (vt - V_REF))
                 for j in range(4):
                     if st == 0:
                         xt[j] = x[j]
@@ -186,19 +220,19 @@ def _kernel(
                         xt[j] = x[j] + 0.5 * h * k[st - 1, j]
                     else:
                         xt[j] = x[j] + h * k[2, j]
-                afk = d - xt[0] - a * xt[1] / vv
-                ark = -xt[0] + b * xt[1] / vv
+                afk = dd - xt[0] - a * xt[1] / vt
+                ark = -xt[0] + b * xt[1] / vt
                 if sigma > 0:
                     fa = _force(xt[2], cfv, df)
                     fr = _force(xt[3], crv, dr)
-                    k[st, 2] = vv / sigma * (afk - xt[2])
-                    k[st, 3] = vv / sigma * (ark - xt[3])
+                    k[st, 2] = vt / sigma * (afk - xt[2])
+                    k[st, 3] = vt / sigma * (ark - xt[3])
                 else:
                     fa = _force(afk, cfv, df)
                     fr = _force(ark, crv, dr)
                     k[st, 2] = 0.0
                     k[st, 3] = 0.0
-                k[st, 0] = (fa + fr - gs) / vv - xt[1]
+                k[st, 0] = (fa + fr - gs) / vt - xt[1]
                 k[st, 1] = (a * fa - b * fr) / k2
             for j in range(4):
                 x[j] += h / 6.0 * (k[0, j] + 2 * k[1, j] + 2 * k[2, j] + k[3, j])
