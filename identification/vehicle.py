@@ -83,6 +83,10 @@ from .vehicle_plant import G, PlantParams, simulate_vehicle
 
 FS_MAX = 100.0  # Hz: logs up to this rate are identified at their own rate
 FS_DEC_MIN = 50.0  # Hz: faster logs are decimated to the smallest integer fraction >= this
+#: a declared value is contradicted when the free refit's 95 % interval excludes it AND the
+#: refit differs by more than this fraction [est]: a practical-significance floor, because
+#: a/L and k^2 trade against c_f, c_r by a few % on clean data (measured 1.8 % on a)
+CONTRA_REL = 0.10
 HOLDOUT = 0.3  # fraction of every run (its tail) held out for the free-run validation
 P_CAP = 16  # AR order cap of the noise model [est]: a smooth spectrum at 50-100 Hz
 FRONT_SHARE_DEFAULT = 0.42  # a / L [est]: mid-size SUV/crossover, ~58 % of the weight in front
@@ -976,7 +980,8 @@ def contradictions(session: VehicleSession, fin: ChannelFit) -> list[dict]:
             "declared": declared,
             "identified": v,
             "ci95": [lo, hi],
-            "contradicted": not lo <= declared <= hi,
+            "contradicted": not lo <= declared <= hi
+            and abs(v - declared) > CONTRA_REL * abs(declared),
         }
         if entry["contradicted"]:
             out.append(entry)

@@ -1,0 +1,181 @@
+"""Vehicle-test identification on logs it did not make (issue #13): the rate, joint
+hypotheses, the held-out free-run acceptance, the fixed noise model, declared parameters,
+the vocabulary for real vehicles and the stated priors.
+
+The logs come from :func:`~aerohandling.identification.vehicle_synth.vehicle_log`: a smooth
+steering input simulated at 1 kHz, then SAMPLED at 100 Hz with white sensor noise (not the
+identifier's discretisation)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aerohandling.identification import identify
+from aerohandling.identification.stats import nrmse
+from aerohandling.identification.vehicle import VehicleSession
+from aerohandling.identification.vehicle_synth import TRUE, vehicle_log, with_params
+
+DECL = {"a_m": TRUE.a, "yaw_radius_of_gyration_m": TRUE.k2**0.5}
+
+
+@pytest.fixture(autouse=True)
+def _no_figures(monkeypatch):
+    monkeypatch.setattr(VehicleSession, "figures", lambda self, result: [])
+
+
+def _run(**kw):
+    kw.setdefault("declared", DECL)
+    seed = kw.pop("seed", 3)
+    syn = vehicle_log(seed, **kw)
+    return syn, identify(syn.bundle, "single_track")
+
+
+def _steps(rep):
+    return [(s["effect"], s["channel"], s["target"]) for s in rep["steps"]]
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_clean_log_fits_to_noise_level_and_adds_nothing(seed):
+    """Item 1: with the true structure the residual is the sensor noise: the baseline NRMSE
+    of each output is within 2 % of the noise-only NRMSE (the noise against the noise-free
+    sampled signal), the 95 % intervals cover the true parameters, and no step is added."""
+    syn, ident = _run(seed=seed)
+    clean = vehicle_log(seed, declared=DECL, noise={"r": 0.0, "ay": 0.0}).bundle.runs["0"]
+    rep = ident.report
+    run = ident.session.data.runs[0]
+    n = run.n_est
+    for ch in ("r", "ay"):
+        y = syn.bundle.runs["0"].signals[ch][:n]
+        floor = nrmse([y], [clean.signals[ch][:n]])
+        got = rep["baseline"]["nrmse"][ch]
+        assert got == pytest.approx(floor, rel=0.02), (ch, got, floor)
+    assert rep["steps"] == []
+    ci = rep["final"]["ci95"]
+    for key, true in (
+        ("r.base/single_track.steering_ratio", 15.0),
+        ("r.base/single_track.cf_per_mass", 60.0),
+        ("r.base/single_track.cr_per_mass", 90.0),
+    ):
+        lo, hi = ci[key]
+        assert lo <= true <= hi, (key, lo, hi)
+
+
+def test_gyro_bias_is_not_a_steering_offset():
+    """Item 2: the joint fit tells a yaw-gyro bias (r only) from a steering offset (r and ay
+    through the vehicle)."""
+    _, ident = _run(sensor={"r_bias": 0.006})
+    rep = ident.report
+    assert _steps(rep)[0] == ("sensor_bias", "r", "r")
+    assert rep["steps"][0]["parameters"]["bias"] == pytest.approx(0.006, abs=5e-4)
+    _, ident = _run(sensor={"dsw_offset": 0.02})
+    rep = ident.report
+    assert _steps(rep)[0] == ("sensor_bias", "r", "delta_sw")
+    assert rep["steps"][0]["parameters"]["bias_rad"] == pytest.approx(0.02, abs=2e-3)
+
+
+def test_relaxation_is_not_a_delay():
+    _, ident = _run(params=with_params(relaxation_length=1.2))
+    rep = ident.report
+    assert _steps(rep)[0] == ("tire_relaxation", "r", "")
+    assert rep["steps"][0]["parameters"]["sigma_m"] == pytest.approx(1.2, rel=0.1)
+
+
+def test_ay_lag_found_with_the_fixed_noise_model():
+    """Item 4: a 122 ms first-order lag on ay, nothing else missing, is found (the noise
+    model, fitted once to a model-free residual, cannot whiten it away)."""
+    _, ident = _run(sensor={"ay_lag": 0.122})
+    rep = ident.report
+    assert _steps(rep)[0] == ("first_order_lag", "ay", "ay")
+    assert rep["steps"][0]["parameters"]["tau_s"] == pytest.approx(0.122, abs=0.01)
+    assert "model-free residual" in rep["baseline"]["noise"]["r+ay"]["type"]
+    for s in rep["steps"]:  # no accepted step worsens the held-out error
+        assert s["validation_nrmse_after"] <= s["validation_nrmse_before"]
+
+
+def test_candidate_that_worsens_validation_is_rejected():
+    """Items 1, 3: a yaw-rate bias present in the estimation part only lowers the BIC there
+    by thousands, but it raises the held-out free-run error: rejected."""
+    _, ident = _run(sensor={"r_bias_est_only": 0.004})
+    rep = ident.report
+    assert ("sensor_bias", "r", "r") not in _steps(rep)
+    rej = [
+        a for a in rep["candidates"]
+        if a["effect"] == "sensor_bias" and a["target"] == "r"
+    ]  # fmt: skip
+    assert rej and rej[0]["delta_bic"] < -1000
+    assert "held-out free-run NRMSE worse" in rej[0]["reason"]
+    assert rej[0]["validation_nrmse_after"] > rej[0]["validation_nrmse_before"]
+
+
+def test_baseline_and_validation_errors_reported_per_output():
+    _, ident = _run(sensor={"r_bias": 0.006})
+    rep = ident.report
+    val = rep["validation"]
+    assert set(val["baseline"]) == {"r", "ay"} and set(val["final"]) == {"r", "ay"}
+    assert len(val["steps"]) == len(rep["steps"])
+    # the bias is on r only: the baseline model's ay error is not the final model's
+    assert val["final"]["r"] < 0.5 * val["baseline"]["r"]
+    s = rep["steps"][0]
+    assert set(s["nrmse_before"]) >= {"r", "ay"}
+    assert "held-out free-run NRMSE" in ident.summary()
+
+
+def test_declared_ratio_honoured():
+    _, ident = _run(declared={**DECL, "steering_ratio": 15.0})
+    rep = ident.report
+    assert rep["final"]["parameters"]["r.base/single_track.steering_ratio"] == 15.0
+    assert "r.base/single_track.steering_ratio" not in rep["final"]["ci95"]
+    assert rep["contradictions"] == []
+
+
+def test_declared_ratio_contradicted():
+    """Item 5: data made with ratio 15, declared 19: the fit uses 19, the free diagnostic
+    refit finds ~15 and the contradiction is reported (JSON and summary)."""
+    _, ident = _run(declared={**DECL, "steering_ratio": 19.0})
+    rep = ident.report
+    assert rep["final"]["parameters"]["r.base/single_track.steering_ratio"] == 19.0
+    c = {x["parameter"]: x for x in rep["contradictions"]}["steering_ratio"]
+    assert c["declared"] == 19.0 and c["ci95"][0] < 15.0 < c["ci95"][1]
+    assert "CONTRADICTION steering_ratio" in ident.summary()
+
+
+def test_road_bank_found_in_degrees():
+    _, ident = _run(bank=0.04)
+    rep = ident.report
+    assert _steps(rep)[0] == ("road_bank", "r", "")
+    assert rep["steps"][0]["parameters"]["bank_deg"] == pytest.approx(np.degrees(0.04), rel=0.05)
+
+
+def test_imu_misalignment_roll_rate_into_yaw():
+    _, ident = _run(sensor={"e_p": 0.08})
+    rep = ident.report
+    assert ("imu_misalignment", "r", "p") in _steps(rep)
+    s = next(s for s in rep["steps"] if s["effect"] == "imu_misalignment")
+    assert s["parameters"]["e"] == pytest.approx(0.08, abs=0.015)
+
+
+@pytest.mark.slow
+def test_tire_saturation_found_and_diagnosed():
+    """Item 6: a saturating tyre (mu 0.8) at high |ay|: the baseline residual grows with
+    |ay| (rms per |ay| quartile rising), and tire_saturation is added with mu near 0.8."""
+    _, ident = _run(params=with_params(mu_f=0.8, mu_r=0.8), steer_rms_deg=14.0, v_mean=18.0,
+                    v_amp=4.0)  # fmt: skip
+    rep = ident.report
+    bins = ident.result.base_diag["r+ay"].arrays["ay.ay_bins"]["residual_rms"]
+    assert bins[-1] > 2 * bins[0]
+    s = next(s for s in rep["steps"] if s["effect"] == "tire_saturation")
+    assert s["parameters"]["mu"] == pytest.approx(0.8, rel=0.1)
+
+
+def test_prior_decides_and_is_reported():
+    """Item 7: no hard caps, stated priors; narrowing one makes it decide, and it says so."""
+    syn = vehicle_log(3, declared=DECL, params=with_params(relaxation_length=1.2))
+    ident = identify(syn.bundle, "single_track", priors={"tire_relaxation.sigma_m": (0.0, 0.5)})
+    rep = ident.report
+    assert ("tire_relaxation", "r", "") not in _steps(rep)
+    a = next(a for a in rep["candidates"] if a["effect"] == "tire_relaxation")
+    assert "prior decided" in a["reason"] and "[0, 0.5]" in a["reason"]
+    assert any("prior decided" in n for n in rep["notes"])
+    with pytest.raises(ValueError, match="unknown prior"):
+        identify(syn.bundle, "single_track", priors={"nonsense": (0, 1)})
