@@ -133,8 +133,8 @@ def _check_max_steps(max_steps: object) -> None:
 
 
 def write_outputs(ident: Identification, out_dir: str | Path) -> tuple[Path, Path]:
-    """Write ``identification.json`` and ``report.html`` into ``out_dir`` (created if
-    needed), each atomically (:func:`aerohandling.core.files.atomic_write_text`)."""
+    """Write ``identification.json`` and ``report.html`` (and for vehicle tests
+    ``identified_vehicle.yaml``) into ``out_dir`` (created if needed), each atomically (:func:`aerohandling.core.files.atomic_write_text`)."""
     return _write_outputs(ident, out_dir, None)
 
 
@@ -146,12 +146,16 @@ def _write_outputs(ident: Identification, out_dir: str | Path, bar: Any) -> tupl
     out = Path(out_dir)
     created = not out.exists()
     pj, ph = out / "identification.json", out / "report.html"
+    files = [(pj, ident.json_text), (ph, html)]
+    export = getattr(ident.session, "export_yaml", None)
+    if export is not None:  # vehicle tests: the identified vehicle as a vehicle file
+        files.append((out / "identified_vehicle.yaml", export(ident.result)))
     # both are staged (each atomically) and only then renamed over the old pair: a full disk
     # while writing the second must not leave a new JSON beside an old (or no) report
     staged: list[tuple[Path, Path]] = []
     try:
         out.mkdir(parents=True, exist_ok=True)
-        for final, text in ((pj, ident.json_text), (ph, html)):
+        for final, text in files:
             tmp = out / f".{final.name}.new"
             staged.append((tmp, final))
             atomic_write_text(tmp, text)

@@ -685,7 +685,7 @@ class VehicleProblem(ChannelProblem):
                 for ch in outs
             ]  # fmt: skip
         if effect == "tire_relaxation":
-            return [Term(effect, "r", "", (_p("sigma_m", 0.5, 1e-3, 8.0, (0.3, 0.8, 2.0), "m"),),
+            return [Term(effect, "r", "", (_p("sigma_m", 0.5, 0.02, 8.0, (0.3, 0.8, 2.0), "m"),),
                          primary="sigma_m")]  # fmt: skip
         if effect == "tire_saturation":
             return [Term(effect, "r", "", (_p("inv_mu", 0.5, 0.0, 5.0, (0.3, 0.7, 1.2), "1"),),
@@ -894,6 +894,30 @@ class VehicleSession:
 
     def free_fit_reference(self) -> None:
         return None
+
+    def identified_params(self, fit: ChannelFit):
+        """The final model as the project's :class:`~aerohandling.vehicle.single_track.
+        SingleTrackParams` (the vehicle-level effects as its options)."""
+        from aerohandling.vehicle.single_track import SingleTrackParams
+
+        nl = {nm: float(fit.theta[j]) for j, nm in enumerate(fit.names)}
+        p, _ = self.problem.plant(fit.terms, nl)
+        return SingleTrackParams(
+            wheelbase=p.wheelbase, a=p.a, k2=p.k2, steering_ratio=p.steering_ratio, cf=p.cf,
+            cr=p.cr, relaxation_length=p.relaxation_length, mu_f=p.mu_f, mu_r=p.mu_r,
+            cf_speed_slope=p.cf_speed_slope, cr_speed_slope=p.cr_speed_slope,
+            steering_play=p.steering_play,
+        )  # fmt: skip
+
+    def export_yaml(self, result: LoopResult) -> str:
+        """``identified_vehicle.yaml``: the final model as a vehicle file
+        (:func:`aerohandling.vehicle.export.vehicle_yaml`; mass from ``vehicle.mass_kg`` or the
+        template's, marked an estimate)."""
+        from aerohandling.vehicle.export import vehicle_yaml
+
+        p = self.identified_params(result.final[self.problem.channel])
+        name = str((self.bundle.vehicle or {}).get("name") or "identified vehicle")
+        return vehicle_yaml(p, mass=self.data.mass, name=name, source=self.bundle.path.name)
 
     def evidence(self, step: Step) -> str:
         return "; ".join(f.description for f in step.diag_before.findings[:4])

@@ -179,3 +179,34 @@ def test_prior_decides_and_is_reported():
     assert any("prior decided" in n for n in rep["notes"])
     with pytest.raises(ValueError, match="unknown prior"):
         identify(syn.bundle, "single_track", priors={"nonsense": (0, 1)})
+
+
+def test_identified_vehicle_yaml_written_loads_and_drives(tmp_path):
+    """Items 6-7: run_identify writes identified_vehicle.yaml beside identification.json; it
+    loads as a vehicle file with the identified ratio and stiffnesses and drives the env."""
+    from aerohandling.identification import write_outputs
+    from aerohandling.vehicle.params import load_vehicle
+    from aerohandling.vehicle.single_track import SingleTrackParams
+
+    syn = vehicle_log(3, declared={**DECL, "mass_kg": 1500.0})
+    ident = identify(syn.bundle, "single_track")
+    write_outputs(ident, tmp_path)
+    path = tmp_path / "identified_vehicle.yaml"
+    assert path.exists() and (tmp_path / "identification.json").exists()
+    vp = load_vehicle(path)
+    back = SingleTrackParams.from_vehicle(vp)
+    fp = ident.report["final"]["parameters"]
+    assert back.steering_ratio == pytest.approx(fp["r.base/single_track.steering_ratio"], rel=1e-6)
+    assert back.cf == pytest.approx(fp["r.base/single_track.cf_per_mass"], rel=1e-6)
+    assert back.cr == pytest.approx(fp["r.base/single_track.cr_per_mass"], rel=1e-6)
+    assert vp.chassis.mass.value == 1500.0
+    import gymnasium as gym
+
+    import aerohandling.envs  # noqa: F401  (registers the envs)
+
+    env = gym.make("aerohandling/LaneKeep-v0", vehicle=str(path), privileged_info=True)
+    obs, _ = env.reset(seed=3)
+    for k in range(100):
+        obs, rew, term, _, _ = env.step(np.array([0.3 * np.sin(0.1 * k)], np.float32))
+        assert np.all(np.isfinite(obs)) and np.isfinite(rew) and not term
+    env.close()
