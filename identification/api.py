@@ -134,7 +134,8 @@ def _check_max_steps(max_steps: object) -> None:
 
 def write_outputs(ident: Identification, out_dir: str | Path) -> tuple[Path, Path]:
     """Write ``identification.json`` and ``report.html`` (and for vehicle tests
-    ``identified_vehicle.yaml``) into ``out_dir`` (created if needed), each atomically (:func:`aerohandling.core.files.atomic_write_text`)."""
+    ``identified_vehicle.yaml``) into ``out_dir`` (created if needed), each atomically
+    (:func:`aerohandling.core.files.atomic_write_text`)."""
     return _write_outputs(ident, out_dir, None)
 
 

@@ -473,8 +473,9 @@ def render_html(session: Session, result: LoopResult, doc: dict) -> str:
     if doc.get("validation"):
         val = doc["validation"]
         vrows = [["baseline"] + [val["baseline"][k] for k in val["baseline"]]]
-        vrows += [[f"step {i + 1}"] + [v[k] for k in val["baseline"]]
-                  for i, v in enumerate(val["steps"])]
+        vrows += [
+            [f"step {i + 1}"] + [v[k] for k in val["baseline"]] for i, v in enumerate(val["steps"])
+        ]
         vrows += [["final"] + [val["final"][k] for k in val["baseline"]]]
         page.section(
             "Held-out free-run error",

@@ -67,7 +67,7 @@ from .core import (
     close_loop,
     fit_channel,
 )
-from .effects import coupling_term, drift_column, drift_term, effects_for
+from .effects import coupling_term, drift_term, effects_for
 from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
@@ -81,6 +81,7 @@ from .stats import (
 )
 from .vehicle_plant import G, PlantParams, simulate_vehicle
 
+DEG = 180.0 / math.pi
 FS_MAX = 100.0  # Hz: logs up to this rate are identified at their own rate
 FS_DEC_MIN = 50.0  # Hz: faster logs are decimated to the smallest integer fraction >= this
 #: a declared value is contradicted when the free refit's 95 % interval excludes it AND the
@@ -178,8 +179,10 @@ class VehicleData:
                 f"got {self.a:g}"
             )
         self.b = self.L - self.a
-        m, iz, kr = veh.get("mass_kg"), veh.get("yaw_inertia_kgm2"), veh.get(
-            "yaw_radius_of_gyration_m"
+        m, iz, kr = (
+            veh.get("mass_kg"),
+            veh.get("yaw_inertia_kgm2"),
+            veh.get("yaw_radius_of_gyration_m"),
         )
         if _num(kr) and kr > 0:
             self.k2 = float(kr) ** 2
@@ -382,7 +385,10 @@ class VehicleProblem(ChannelProblem):
         ps = []
         if d.ratio is None or "steering_ratio" in self.free:
             r0 = d.ratio or RATIO_INIT
-            ps.append(_p("ratio", r0, 3.0, 60.0, (r0 * 0.75, r0, r0 * 1.3), ""))
+            # the grid spans a deg/rad mix-up (x 57.3 either way): plausibility flags it
+            ps.append(
+                _p("ratio", r0, 0.05, 5000.0, (r0 / DEG, r0 * 0.75, r0, r0 * 1.3, r0 * DEG), "")
+            )
         ps += [
             _p("cf", 60.0, 3.0, 600.0, (30.0, 60.0, 120.0), "m/s^2/rad"),
             _p("cr", 90.0, 3.0, 600.0, (45.0, 90.0, 180.0), "m/s^2/rad"),
@@ -420,9 +426,7 @@ class VehicleProblem(ChannelProblem):
             "tau": g.get(("time_delay", "delta_sw", "tau_s"), 0.0),
             "offset": g.get(("sensor_bias", "delta_sw", "bias"), 0.0),
             "k_c": g.get(("steering_compliance", "T_sw", "k_c"), 0.0),
-            "bank": {
-                k: v for (e, _t, k), v in g.items() if e == "road_bank"
-            },
+            "bank": {k: v for (e, _t, k), v in g.items() if e == "road_bank"},
         }
         return p, mods
 
@@ -471,10 +475,13 @@ class VehicleProblem(ChannelProblem):
                     continue
                 X[:, j] = self._column(run, t, sims[k], ch)
             lag = next(
-                (nl[(i, "tau_s")] for i, t in enumerate(terms)
-                 if t.effect == "first_order_lag" and t.channel == ch),
+                (
+                    nl[(i, "tau_s")]
+                    for i, t in enumerate(terms)
+                    if t.effect == "first_order_lag" and t.channel == ch
+                ),
                 0.0,
-            )  # fmt: skip
+            )
             if lag:
                 y0 = _lag(y0, lag, d.fs)
                 if X.shape[1]:
@@ -581,47 +588,74 @@ class VehicleProblem(ChannelProblem):
             for k, run in enumerate(d.runs):
                 n = est[k]
                 regress(ch, [np.ones(n)], "mean", f"{ch} residual mean in run '{run.id}'", run.id)
-                regress(ch, [run.t[:n] - run.t[:n].mean()], "trend",
-                        f"{ch} residual trend in run '{run.id}'", run.id)  # fmt: skip
+                regress(
+                    ch,
+                    [run.t[:n] - run.t[:n].mean()],
+                    "trend",
+                    f"{ch} residual trend in run '{run.id}'",
+                    run.id,
+                )
             lb_q, lb_p = ljung_box(white[ch], lags=25, dof=0)
-            tests.append((lb_p, Finding("whiteness", ch, f"{ch}: whitened residual not white "
-                                        "(Ljung-Box)", lb_p)))  # fmt: skip
+            tests.append(
+                (
+                    lb_p,
+                    Finding(
+                        "whiteness", ch, f"{ch}: whitened residual not white (Ljung-Box)", lb_p
+                    ),
+                )
+            )
             u = [r.sig["delta_sw"][L : r.n_est] for r in d.runs]
             ccf, bound, ccf_p = ccf_test(white[ch], u, maxlag=20)
-            tests.append((ccf_p, Finding("forcing", ch, f"{ch}: residual-steering "
-                                         "cross-correlation", ccf_p)))  # fmt: skip
+            tests.append(
+                (ccf_p, Finding("forcing", ch, f"{ch}: residual-steering cross-correlation", ccf_p))
+            )
             ur = [
-                (np.gradient(r.sig["delta_sw"], 1 / d.fs) * r.sig["v"])[L : r.n_est]
-                for r in d.runs
+                (np.gradient(r.sig["delta_sw"], 1 / d.fs) * r.sig["v"])[L : r.n_est] for r in d.runs
             ]
             _, _, ccf2_p = ccf_test(white[ch], ur, maxlag=5)
-            tests.append((ccf2_p, Finding("forcing", ch, f"{ch}: residual-steering-rate "
-                                          "cross-correlation", ccf2_p)))  # fmt: skip
+            tests.append(
+                (
+                    ccf2_p,
+                    Finding(
+                        "forcing", ch, f"{ch}: residual-steering-rate cross-correlation", ccf2_p
+                    ),
+                )
+            )
             summary[f"{ch}.ljung_box_p"] = float(lb_p)
             summary[f"{ch}.ccf_p"] = float(ccf_p)
             arrays[f"{ch}.ccf"] = ccf
             arrays[f"{ch}.ccf_bound"] = bound
             if ch == "ay" and d.has_ax:
-                p = regress(ch, [r.sig["ax"][: r.n_est] - r.sig["ax"][: r.n_est].mean()
-                                 for r in d.runs], "forcing", "ay residual correlated with ax")  # fmt: skip
+                p = regress(
+                    ch,
+                    [r.sig["ax"][: r.n_est] - r.sig["ax"][: r.n_est].mean() for r in d.runs],
+                    "forcing",
+                    "ay residual correlated with ax",
+                )
             if ch == "r":
                 for src in ("p", "q"):
                     if all(src in r.sig for r in d.runs):
-                        p = regress(ch, [r.sig[src][: r.n_est] for r in d.runs], "geometry",
-                                    f"yaw-rate residual correlated with the {src} rate")  # fmt: skip
+                        p = regress(
+                            ch,
+                            [r.sig[src][: r.n_est] for r in d.runs],
+                            "geometry",
+                            f"yaw-rate residual correlated with the {src} rate",
+                        )
                         summary[f"r.{src}_p"] = float(p)
             # saturation: the linear model's error grows with |ay| (odd in ay)
             ay_hat = pred["ay"] if "ay" in pred else None
             if ay_hat is not None:
                 cols = [y * np.abs(y) for y in (pred[ch] if ch == "ay" else ay_hat)]
-                p = regress(ch, cols, "amplitude", f"{ch} residual grows with |ay| "
-                            "(saturation signature)")  # fmt: skip
+                p = regress(
+                    ch, cols, "amplitude", f"{ch} residual grows with |ay| (saturation signature)"
+                )
                 summary[f"{ch}.amplitude_p"] = float(p)
                 arrays[f"{ch}.ay_bins"] = _bins(
                     np.concatenate([np.abs(y) for y in ay_hat]),
-                    np.concatenate([fit.residual[j] for j, (_, c) in enumerate(self.segs)
-                                    if c == ch]),
-                )  # fmt: skip
+                    np.concatenate(
+                        [fit.residual[j] for j, (_, c) in enumerate(self.segs) if c == ch]
+                    ),
+                )
             # on-centre friction: residual against the sign of the steering rate near centre
             cols = []
             for r in d.runs:
@@ -629,22 +663,36 @@ class VehicleProblem(ChannelProblem):
                 thr = 0.25 * np.std(ds)
                 rate = np.gradient(ds, 1 / d.fs)
                 cols.append(np.sign(rate) * (np.abs(ds) < thr) * r.sig["v"][: r.n_est])
-            p = regress(ch, cols, "hysteresis", f"{ch} residual follows the sign of the "
-                        "steering rate near centre")  # fmt: skip
+            p = regress(
+                ch,
+                cols,
+                "hysteresis",
+                f"{ch} residual follows the sign of the steering rate near centre",
+            )
             summary[f"{ch}.hysteresis_p"] = float(p)
             # speed-dependent gain: residual ~ prediction x (v - mean v)
             vm = np.mean(np.concatenate([r.sig["v"][: r.n_est] for r in d.runs]))
-            cols = [y * (r.sig["v"][: r.n_est] - vm) for y, r in zip(pred[ch], d.runs,
-                                                                      strict=True)]  # fmt: skip
+            cols = [y * (r.sig["v"][: r.n_est] - vm) for y, r in zip(pred[ch], d.runs, strict=True)]
             p = regress(ch, cols, "speed", f"{ch} residual gain changes with speed")
             summary[f"{ch}.speed_p"] = float(p)
             nper = int(min(256, min(w.size for w in white[ch])))
-            peaks, f_psd, psd = psd_peaks(white[ch], self.fs, nper, alpha=ALPHA, fmin=0.2,
-                                          smooth_bins=15)  # fmt: skip
+            peaks, f_psd, psd = psd_peaks(
+                white[ch], self.fs, nper, alpha=ALPHA, fmin=0.2, smooth_bins=15
+            )
             for pk in peaks:
                 if pk.ratio >= 1.5:
-                    tests.append((pk.p_value, Finding("spectral", ch, f"{ch} residual PSD peak "
-                                  f"at {pk.f_hz:.2f} Hz", pk.p_value, pk.f_hz)))  # fmt: skip
+                    tests.append(
+                        (
+                            pk.p_value,
+                            Finding(
+                                "spectral",
+                                ch,
+                                f"{ch} residual PSD peak at {pk.f_hz:.2f} Hz",
+                                pk.p_value,
+                                pk.f_hz,
+                            ),
+                        )
+                    )
         adj = holm([p for p, _ in tests])
         findings = [
             replace(f, p_value=float(q)) for (p, f), q in zip(tests, adj, strict=True) if q < ALPHA
@@ -670,26 +718,58 @@ class VehicleProblem(ChannelProblem):
         outs = self.outputs
         if effect == "sensor_bias":
             out = [Term(effect, ch, ch, (Param("bias", 0.0),), primary="bias") for ch in outs]
-            out.append(Term(effect, "r", "delta_sw",
-                            (_p("bias", 0.0, -0.5, 0.5, (-0.01, 0.0, 0.01), "rad"),),
-                            primary="bias"))  # fmt: skip
+            out.append(
+                Term(
+                    effect,
+                    "r",
+                    "delta_sw",
+                    (_p("bias", 0.0, -0.5, 0.5, (-0.01, 0.0, 0.01), "rad"),),
+                    primary="bias",
+                )
+            )
             return out
         if effect == "time_delay":
             grid = (-0.1, -0.04, 0.0, 0.04, 0.1, 0.2)
-            return [Term(effect, "r", "delta_sw", (_p("tau_s", 0.0, -1.0, 1.0, grid, "s"),),
-                         primary="tau_s")]  # fmt: skip
+            return [
+                Term(
+                    effect,
+                    "r",
+                    "delta_sw",
+                    (_p("tau_s", 0.0, -1.0, 1.0, grid, "s"),),
+                    primary="tau_s",
+                )
+            ]
         if effect == "first_order_lag":
             return [
-                Term(effect, ch, ch, (_p("tau_s", 0.05, 1e-4, 1.0, (0.02, 0.06, 0.15), "s"),),
-                     primary="tau_s")
+                Term(
+                    effect,
+                    ch,
+                    ch,
+                    (_p("tau_s", 0.05, 1e-4, 1.0, (0.02, 0.06, 0.15), "s"),),
+                    primary="tau_s",
+                )
                 for ch in outs
-            ]  # fmt: skip
+            ]
         if effect == "tire_relaxation":
-            return [Term(effect, "r", "", (_p("sigma_m", 0.5, 0.02, 8.0, (0.3, 0.8, 2.0), "m"),),
-                         primary="sigma_m")]  # fmt: skip
+            return [
+                Term(
+                    effect,
+                    "r",
+                    "",
+                    (_p("sigma_m", 0.5, 0.02, 8.0, (0.3, 0.8, 2.0), "m"),),
+                    primary="sigma_m",
+                )
+            ]
         if effect == "tire_saturation":
-            return [Term(effect, "r", "", (_p("inv_mu", 0.5, 0.0, 5.0, (0.3, 0.7, 1.2), "1"),),
-                         primary="inv_mu")]  # fmt: skip
+            return [
+                Term(
+                    effect,
+                    "r",
+                    "",
+                    (_p("inv_mu", 0.5, 0.0, 5.0, (0.3, 0.7, 1.2), "1"),),
+                    primary="inv_mu",
+                )
+            ]
         if effect == "road_bank":
             if len(d.runs) == 1:
                 names = ["bank_rad"]
@@ -698,15 +778,35 @@ class VehicleProblem(ChannelProblem):
             ps = tuple(_p(n, 0.0, -0.3, 0.3, (-0.02, 0.0, 0.02), "rad") for n in names)
             return [Term(effect, "r", "", ps, primary=names[0])]
         if effect == "steering_friction":
-            return [Term(effect, "r", "", (_p("play_rad", 0.01, 0.0, 0.3, (0.005, 0.02, 0.05),
-                                              "rad"),), primary="play_rad")]  # fmt: skip
+            return [
+                Term(
+                    effect,
+                    "r",
+                    "",
+                    (_p("play_rad", 0.01, 0.0, 0.3, (0.005, 0.02, 0.05), "rad"),),
+                    primary="play_rad",
+                )
+            ]
         if effect == "speed_dependent_understeer":
-            return [Term(effect, "r", "", (_p("cf_speed_slope", 0.0, -0.05, 0.05,
-                                              (-0.01, 0.0, 0.01), "1/(m/s)"),),
-                         primary="cf_speed_slope")]  # fmt: skip
+            return [
+                Term(
+                    effect,
+                    "r",
+                    "",
+                    (_p("cf_speed_slope", 0.0, -0.05, 0.05, (-0.01, 0.0, 0.01), "1/(m/s)"),),
+                    primary="cf_speed_slope",
+                )
+            ]
         if effect == "steering_compliance" and d.has_tsw:
-            return [Term(effect, "r", "T_sw", (_p("k_c", 0.001, 0.0, 0.05, (0.001, 0.003), "rad/(N m)"),),
-                         primary="k_c")]  # fmt: skip
+            return [
+                Term(
+                    effect,
+                    "r",
+                    "T_sw",
+                    (_p("k_c", 0.001, 0.0, 0.05, (0.001, 0.003), "rad/(N m)"),),
+                    primary="k_c",
+                )
+            ]
         if effect == "coupling" and "ay" in outs:
             out = [coupling_term("ay", "roll")]
             if d.has_ax:
@@ -856,9 +956,11 @@ class VehicleSession:
             mu = 1.0 / s if s > 0 else math.inf
             return (
                 {"mu": mu, "inv_mu": s},
-                {"mu": [1.0 / hi if hi > 0 else math.inf, 1.0 / lo if lo > 0 else math.inf],
-                 "inv_mu": [lo, hi]},
-            )  # fmt: skip
+                {
+                    "mu": [1.0 / hi if hi > 0 else math.inf, 1.0 / lo if lo > 0 else math.inf],
+                    "inv_mu": [lo, hi],
+                },
+            )
         if t.effect == "road_bank":
             out = dict(vals)
             ci = dict(cis)
@@ -871,9 +973,11 @@ class VehicleSession:
             lo, hi = cis["e"]
             return (
                 {"e": e, "angle_deg": math.degrees(math.asin(max(-1, min(1, e))))},
-                {"e": [lo, hi], "angle_deg": [math.degrees(math.asin(max(-1, min(1, x))))
-                                              for x in (lo, hi)]},
-            )  # fmt: skip
+                {
+                    "e": [lo, hi],
+                    "angle_deg": [math.degrees(math.asin(max(-1, min(1, x)))) for x in (lo, hi)],
+                },
+            )
         return vals, cis
 
     def static_parameters(self) -> dict:
@@ -903,11 +1007,19 @@ class VehicleSession:
         nl = {nm: float(fit.theta[j]) for j, nm in enumerate(fit.names)}
         p, _ = self.problem.plant(fit.terms, nl)
         return SingleTrackParams(
-            wheelbase=p.wheelbase, a=p.a, k2=p.k2, steering_ratio=p.steering_ratio, cf=p.cf,
-            cr=p.cr, relaxation_length=p.relaxation_length, mu_f=p.mu_f, mu_r=p.mu_r,
-            cf_speed_slope=p.cf_speed_slope, cr_speed_slope=p.cr_speed_slope,
+            wheelbase=p.wheelbase,
+            a=p.a,
+            k2=p.k2,
+            steering_ratio=p.steering_ratio,
+            cf=p.cf,
+            cr=p.cr,
+            relaxation_length=p.relaxation_length,
+            mu_f=p.mu_f,
+            mu_r=p.mu_r,
+            cf_speed_slope=p.cf_speed_slope,
+            cr_speed_slope=p.cr_speed_slope,
             steering_play=p.steering_play,
-        )  # fmt: skip
+        )
 
     def export_yaml(self, result: LoopResult) -> str:
         """``identified_vehicle.yaml``: the final model as a vehicle file
@@ -934,8 +1046,7 @@ class VehicleSession:
             rate,
             f"outputs {', '.join(d.outputs)} fitted jointly; the last {HOLDOUT:.0%} of every "
             "run held out: validation NRMSE is the free-run error there (mean over outputs)",
-            "noise model fitted once per output to a model-free residual, fixed for all "
-            "candidates",
+            "noise model fitted once per output to a model-free residual, fixed for all candidates",
         ]
         if d.defaults_used:
             notes.append("estimated defaults used: " + ", ".join(d.defaults_used))

@@ -36,11 +36,16 @@ def figures(session, result: LoopResult) -> list[Figure]:
         ax.set_ylabel(f"{c} [{UNITS[c]}]")
         ax.set_xlabel("t [s]")
         ax.legend(fontsize=7, loc="upper right")
-    figs.append((
-        "Free-run fits (held-out tail right of the dotted line)",
-        figure(fig, "Measured and free-run simulated outputs against time in s; the last "
-               "30 % of every run (right of the dotted line) was not fitted"),
-    ))  # fmt: skip
+    figs.append(
+        (
+            "Free-run fits (held-out tail right of the dotted line)",
+            figure(
+                fig,
+                "Measured and free-run simulated outputs against time in s; the last "
+                "30 % of every run (right of the dotted line) was not fitted",
+            ),
+        )
+    )
 
     fig = new_figure(10, 3.6)
     axes = fig.subplots(1, len(outs), squeeze=False)
@@ -49,19 +54,29 @@ def figures(session, result: LoopResult) -> list[Figure]:
         for name, f_, col in (("baseline", base, "r"), ("final", fin, "b")):
             w = pr.split(f_.white)[c]
             n = sum(x.size for x in w)
-            ax.plot(np.arange(1, ACF_LAGS + 1) / d.fs, pooled_acf(w, ACF_LAGS), col + "o-", ms=3,
-                    label=name)  # fmt: skip
+            ax.plot(
+                np.arange(1, ACF_LAGS + 1) / d.fs,
+                pooled_acf(w, ACF_LAGS),
+                col + "o-",
+                ms=3,
+                label=name,
+            )
             ax.axhline(2.576 / np.sqrt(n), color="k", ls=":")
             ax.axhline(-2.576 / np.sqrt(n), color="k", ls=":")
         ax.set_title(f"{c}: whitened residual ACF (99 % bounds)", fontsize=10)
         ax.set_xlabel("lag [s]")
         ax.set_ylabel("autocorrelation [-]")
         ax.legend(fontsize=7)
-    figs.append((
-        "Residual autocorrelation",
-        figure(fig, "Autocorrelation of the whitened residuals of each output against lag in s, "
-               "baseline and final, 99 % bounds"),
-    ))  # fmt: skip
+    figs.append(
+        (
+            "Residual autocorrelation",
+            figure(
+                fig,
+                "Autocorrelation of the whitened residuals of each output against lag in s, "
+                "baseline and final, 99 % bounds",
+            ),
+        )
+    )
 
     fig = new_figure(10, 3.6)
     axes = fig.subplots(1, len(outs), squeeze=False)
@@ -75,11 +90,16 @@ def figures(session, result: LoopResult) -> list[Figure]:
         ax.set_xlabel("f [Hz]")
         ax.set_ylabel(f"PSD [({UNITS[c]})\u00b2/Hz]")
         ax.legend(fontsize=7)
-    figs.append((
-        "Residual PSD",
-        figure(fig, "Power spectral density of the residuals of the baseline and final model "
-               "and of the fixed noise model against frequency in Hz"),
-    ))  # fmt: skip
+    figs.append(
+        (
+            "Residual PSD",
+            figure(
+                fig,
+                "Power spectral density of the residuals of the baseline and final model "
+                "and of the fixed noise model against frequency in Hz",
+            ),
+        )
+    )
 
     dg = result.base_diag[ch].arrays
     bins = [(c, dg[f"{c}.ay_bins"]) for c in outs if f"{c}.ay_bins" in dg]
@@ -92,10 +112,12 @@ def figures(session, result: LoopResult) -> list[Figure]:
         ax.set_xlabel("|ay| predicted by the baseline [m/s^2]")
         ax.set_ylabel("baseline residual rms [channel unit]")
         ax.legend(fontsize=7)
-        figs.append((
-            "Residual against |ay| (tyre saturation diagnostic)",
-            figure(fig, "Baseline residual rms in |ay| quartile bins against |ay| in m/s^2"),
-        ))  # fmt: skip
+        figs.append(
+            (
+                "Residual against |ay| (tyre saturation diagnostic)",
+                figure(fig, "Baseline residual rms in |ay| quartile bins against |ay| in m/s^2"),
+            )
+        )
     if "beta" in outs:
         fig = new_figure(10, 3.2)
         ax = fig.add_subplot(111)
@@ -103,14 +125,23 @@ def figures(session, result: LoopResult) -> list[Figure]:
             if c != "beta":
                 continue
             run = d.runs[k]
-            ax.plot(run.t, np.degrees(run.sig["beta"]), color="0.5", lw=0.8,
-                    label="measured" if k == 0 else None)  # fmt: skip
+            ax.plot(
+                run.t,
+                np.degrees(run.sig["beta"]),
+                color="0.5",
+                lw=0.8,
+                label="measured" if k == 0 else None,
+            )
             ax.plot(run.t, np.degrees(pf[j]), "b-", lw=0.9, label="predicted" if k == 0 else None)
         ax.set_xlabel("t [s]")
         ax.set_ylabel("sideslip beta [deg]")
         ax.legend(fontsize=7)
-        figs.append((
-            "Sideslip: predicted and measured",
-            figure(fig, "Measured and free-run predicted sideslip angle in deg against time in s"),
-        ))  # fmt: skip
+        figs.append(
+            (
+                "Sideslip: predicted and measured",
+                figure(
+                    fig, "Measured and free-run predicted sideslip angle in deg against time in s"
+                ),
+            )
+        )
     return figs

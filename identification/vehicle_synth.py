@@ -55,11 +55,18 @@ def vehicle_log(
     out = simulate_vehicle(params, dsw, v, fs_fine, bank)
     # roll and pitch rate of the body [est]: roll angle ~ 0.06 rad per g of ay through a
     # first-order roll mode (0.15 s), pitch ~ from ax; plus road noise
-    phi = signal.lfilter([1 - math.exp(-1 / (0.15 * fs_fine))],
-                         [1, -math.exp(-1 / (0.15 * fs_fine))], 0.06 / G * out["ay"])  # fmt: skip
-    p = np.gradient(phi, 1 / fs_fine) + signal.sosfiltfilt(
-        signal.butter(2, 3.0 / (fs_fine / 2), output="sos"), rng.standard_normal(n_f)
-    ) * 0.01
+    phi = signal.lfilter(
+        [1 - math.exp(-1 / (0.15 * fs_fine))],
+        [1, -math.exp(-1 / (0.15 * fs_fine))],
+        0.06 / G * out["ay"],
+    )
+    p = (
+        np.gradient(phi, 1 / fs_fine)
+        + signal.sosfiltfilt(
+            signal.butter(2, 3.0 / (fs_fine / 2), output="sos"), rng.standard_normal(n_f)
+        )
+        * 0.01
+    )
     ax = np.gradient(v, 1 / fs_fine)
     qrate = np.gradient(0.01 / G * ax, 1 / fs_fine)
     sl = slice(0, n_f, q)
@@ -88,18 +95,42 @@ def vehicle_log(
     if "p" in sensor or sensor.get("e_p"):
         keep += ["p", "q"]
     sig = {k: sig[k] for k in keep if k in sig}
-    units = {"v": "m/s", "delta_sw": "rad", "r": "rad/s", "ay": "m/s^2", "ax": "m/s^2",
-             "beta": "rad", "p": "rad/s", "q": "rad/s"}  # fmt: skip
+    units = {
+        "v": "m/s",
+        "delta_sw": "rad",
+        "r": "rad/s",
+        "ay": "m/s^2",
+        "ax": "m/s^2",
+        "beta": "rad",
+        "p": "rad/s",
+        "q": "rad/s",
+    }
     meta = {"t": {"unit": "s"}}
     for k in sig:
         meta[k] = {"unit": units[k], "role": "input" if k in ("v", "delta_sw") else "output"}
     veh = {"name": "synthetic single track (1 kHz, sampled)", "wheelbase_m": params.wheelbase}
     veh.update(declared or {})
     desc = f"synthetic vehicle log sampled from 1 kHz, sensor {sensor}, bank {bank}"
-    side = {"format": FORMAT, "kind": "vehicle_test", "description": desc,
-            "sample_rate_hz": fs, "signals": meta, "vehicle": veh}  # fmt: skip
-    b = Bundle(Path("vehicle_log.csv"), Path("vehicle_log.json"), "vehicle_test", desc, fs,
-               meta, {}, veh, {"0": Run("0", t, sig, {})}, side)  # fmt: skip
+    side = {
+        "format": FORMAT,
+        "kind": "vehicle_test",
+        "description": desc,
+        "sample_rate_hz": fs,
+        "signals": meta,
+        "vehicle": veh,
+    }
+    b = Bundle(
+        Path("vehicle_log.csv"),
+        Path("vehicle_log.json"),
+        "vehicle_test",
+        desc,
+        fs,
+        meta,
+        {},
+        veh,
+        {"0": Run("0", t, sig, {})},
+        side,
+    )
     truth = {"steering_ratio": params.steering_ratio, "cf": params.cf, "cr": params.cr}
     return Synthetic(b, "single_track", None, truth, "r")
 

@@ -33,22 +33,24 @@ def comma():
     return identify(COMMA, "single_track")
 
 
-def test_comma2k19_traces_sensor_bias_and_reports_before_after(comma):
+def test_comma2k19_joint_fit_reports_before_after(comma):
+    """Issue #13 changed what this pins: the outputs are fitted jointly at 100 Hz and every
+    step must not worsen the held-out free-run error (before: r then ay at 20 Hz, with a
+    gyro bias and an ay bias as separate steps). The joint fit explains the yaw-rate bias,
+    the ay bias and the steering offset at once as a road bank (highway crossfall)."""
     rep = comma.report
     steps = rep["steps"]
-    assert any(s["effect"] == "sensor_bias" and s["channel"] == "ay" for s in steps)
-    ay = next(s for s in steps if s["channel"] == "ay" and s["effect"] == "sensor_bias")
-    assert 0.08 < ay["parameters"]["bias"] < 0.2  # m/s^2: phone tilt / road crossfall
-    r_steps = [s for s in steps if s["channel"] == "r"]
-    assert r_steps and r_steps[0]["effect"] == "sensor_bias"
+    assert steps
+    for s in steps:
+        assert s["validation_nrmse_after"] <= s["validation_nrmse_before"]
     for ch in ("r", "ay"):
         assert rep["final"]["nrmse"][ch] < rep["baseline"]["nrmse"][ch]
+        assert rep["validation"]["final"][ch] < rep["validation"]["baseline"][ch]
     base = rep["baseline"]["parameters"]
     assert 10 < base["r.base/single_track.steering_ratio"] < 40
     prof = rep["profiles"]
     lo, hi = prof["steering_ratio"]["approx_95"]
-    assert lo < prof["steering_ratio"]["best"] < hi or lo == hi
-    assert "can_imu_skew_s" in prof
+    assert lo <= prof["steering_ratio"]["best"] <= hi
 
 
 @pytest.mark.slow

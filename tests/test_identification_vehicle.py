@@ -99,10 +99,7 @@ def test_candidate_that_worsens_validation_is_rejected():
     _, ident = _run(sensor={"r_bias_est_only": 0.004})
     rep = ident.report
     assert ("sensor_bias", "r", "r") not in _steps(rep)
-    rej = [
-        a for a in rep["candidates"]
-        if a["effect"] == "sensor_bias" and a["target"] == "r"
-    ]  # fmt: skip
+    rej = [a for a in rep["candidates"] if a["effect"] == "sensor_bias" and a["target"] == "r"]
     assert rej and rej[0]["delta_bic"] < -1000
     assert "held-out free-run NRMSE worse" in rej[0]["reason"]
     assert rej[0]["validation_nrmse_after"] > rej[0]["validation_nrmse_before"]
@@ -159,8 +156,9 @@ def test_imu_misalignment_roll_rate_into_yaw():
 def test_tire_saturation_found_and_diagnosed():
     """Item 6: a saturating tyre (mu 0.8) at high |ay|: the baseline residual grows with
     |ay| (rms per |ay| quartile rising), and tire_saturation is added with mu near 0.8."""
-    _, ident = _run(params=with_params(mu_f=0.8, mu_r=0.8), steer_rms_deg=14.0, v_mean=18.0,
-                    v_amp=4.0)  # fmt: skip
+    _, ident = _run(
+        params=with_params(mu_f=0.8, mu_r=0.8), steer_rms_deg=14.0, v_mean=18.0, v_amp=4.0
+    )
     rep = ident.report
     bins = ident.result.base_diag["r+ay"].arrays["ay.ay_bins"]["residual_rms"]
     assert bins[-1] > 2 * bins[0]
