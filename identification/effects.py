@@ -166,7 +166,7 @@ _SPECS = (
     EffectSpec(
         "steering_friction",
         (VT,),
-        ("hysteresis",),
+        ("hysteresis", "forcing"),
         ("play_rad",),
         "on-centre friction / hysteresis: a play band (full width, rad at the steering "
         "wheel) between the steering wheel and the road wheels",
@@ -174,7 +174,7 @@ _SPECS = (
     EffectSpec(
         "speed_dependent_understeer",
         (VT,),
-        ("speed",),
+        ("speed", "forcing"),
         ("cf_speed_slope",),
         "front cornering stiffness changing with speed, c_f (1 + s (v - 20 m/s))",
     ),
@@ -189,6 +189,8 @@ EXTRA_FAMILIES: dict[tuple[str, str], tuple[str, ...]] = {
     (VT, "time_delay"): ("whiteness",),
     (VT, "first_order_lag"): ("whiteness",),
     (VT, "tire_relaxation"): ("whiteness",),
+    (VT, "steering_friction"): ("whiteness",),
+    (VT, "speed_dependent_understeer"): ("whiteness",),
 }
 
 

@@ -56,6 +56,7 @@ from aerohandling.measurements.bundle import Bundle, BundleError
 
 from .core import (
     ALPHA,
+    DBIC_MAX,
     ChannelFit,
     ChannelProblem,
     Diagnosis,
@@ -443,8 +444,9 @@ class VehicleProblem(ChannelProblem):
         t0 = np.arange(run.raw["delta_sw"].size) / fs0
         dsw = run.raw["delta_sw"]
         if mods["tau"]:
-            # the CAN steering angle is late (tau > 0) against the IMU: the car saw it earlier
-            dsw = np.interp(t0 + mods["tau"], t0, dsw)
+            # input delay (as before issue #13): the car responds to the logged angle tau
+            # later (tau > 0: a delay in the steering chain, or the CAN stamps early)
+            dsw = np.interp(t0 - mods["tau"], t0, dsw)
         dsw = dsw - mods["offset"]
         if mods["k_c"] and d.has_tsw:
             dsw = dsw - mods["k_c"] * p.steering_ratio * run.raw["T_sw"]
@@ -899,7 +901,59 @@ class VehicleSession:
             self.problem.priors[k] = (lo, hi, "set by the caller")
 
     def run_loop(self, max_steps: int, log: Log = None) -> LoopResult:
-        return close_loop([self.problem], max_steps=max_steps, log=log)
+        """The loop on the joint problem, then a backward check of the whole hypothesis:
+        each added effect is refitted out of the final model; it stays only if it still
+        lowers the BIC by more than 10 AND the held-out free-run error is not worse with
+        it (the acceptance rule, applied to the final model). A greedy forward step taken
+        while the model lacked a later effect (a delay standing in for saturation) goes."""
+        res = close_loop([self.problem], max_steps=max_steps, log=log)
+        return self._prune(res, log)
+
+    def _prune(self, res: LoopResult, log: Log) -> LoopResult:
+        pr = self.problem
+        ch = pr.channel
+        fin = res.final[ch]
+        self.removed: list[dict] = []
+        changed = True
+        while changed and len(fin.terms) > 1:
+            changed = False
+            v_with = pr.validation_error(fin)
+            for ti in range(1, len(fin.terms)):
+                terms = fin.terms[:ti] + fin.terms[ti + 1 :]
+                start = {
+                    (i - (i > ti), n): float(fin.theta[j])
+                    for j, (i, n) in enumerate(fin.names)
+                    if i != ti
+                }
+                f = fit_channel(pr, terms, noise=fin.noise, start=start)
+                dbic = fin.bic - f.bic  # < 0: the term lowers the BIC
+                v_without = pr.validation_error(f)
+                keep = dbic < DBIC_MAX and v_with <= v_without * (1 + 1e-9)
+                if keep:
+                    continue
+                why = (
+                    f"refitted out of the final model: delta-BIC of keeping it {dbic:.1f}, "
+                    f"held-out free-run NRMSE {v_with:.4g} with, {v_without:.4g} without"
+                )
+                self.removed.append(
+                    {
+                        "effect": fin.terms[ti].effect,
+                        "channel": fin.terms[ti].channel,
+                        "target": fin.terms[ti].target,
+                        "reason": why,
+                    }
+                )
+                if log:
+                    log(f"  backward check {fin.terms[ti].label}: {why}")
+                gone = fin.terms[ti]
+                fin = f
+                res = replace(res, steps=[s for s in res.steps if s.term is not gone])
+                changed = True
+                break
+        if self.removed:
+            res.final[ch] = fin
+            res.final_diag[ch] = pr.diagnose(fin)
+        return res
 
     def nrmse(self, fits: Mapping[str, ChannelFit]) -> dict[str, float]:
         """Per-output NRMSE on the estimation part (what the fit saw)."""
@@ -1052,6 +1106,8 @@ class VehicleSession:
             notes.append("estimated defaults used: " + ", ".join(d.defaults_used))
         if d.declared.get("steering_ratio") is not None:
             notes.append(f"declared steering ratio {d.ratio:g} used (not fitted)")
+        for r in getattr(self, "removed", []):
+            notes.append(f"{r['effect']} on {r['channel']}: {r['reason']}")
         for a in result.attempts:
             if "prior decided" in a.reason:
                 notes.append(f"{a.term.label}: {a.reason}")
@@ -1082,6 +1138,7 @@ class VehicleSession:
             "steps": [pr.validation_by_output(s.fit_after) for s in result.steps],
         }
         out = {"validation": val, "contradictions": contradictions(self, fin)}
+        out["removed_by_backward_check"] = list(getattr(self, "removed", []))
         out.update(_profiles(self, result))
         if "beta" in pr.outputs:
             y = pr.split(pr.observations())["beta"]

@@ -208,3 +208,93 @@ def test_identified_vehicle_yaml_written_loads_and_drives(tmp_path):
         obs, rew, term, _, _ = env.step(np.array([0.3 * np.sin(0.1 * k)], np.float32))
         assert np.all(np.isfinite(obs)) and np.isfinite(rew) and not term
     env.close()
+
+
+def test_steering_play_found():
+    _, ident = _run(params=with_params(steering_play=0.03))
+    rep = ident.report
+    assert _steps(rep)[0] == ("steering_friction", "r", "")
+    assert rep["steps"][0]["parameters"]["play_rad"] == pytest.approx(0.03, rel=0.1)
+
+
+def test_speed_dependent_understeer_found():
+    _, ident = _run(params=with_params(cf_speed_slope=0.02))
+    rep = ident.report
+    assert _steps(rep) == [("speed_dependent_understeer", "r", "")]
+    assert rep["steps"][0]["parameters"]["cf_speed_slope"] == pytest.approx(0.02, abs=0.005)
+
+
+def test_sideslip_fitted_and_reported_when_logged():
+    """Item 7: a logged beta joins the joint fit; the report has its NRMSE (estimation and
+    held-out) at the noise level of the clean log."""
+    syn, ident = _run(outputs=("r", "ay", "beta"))
+    rep = ident.report
+    assert ident.session.problem.channel == "r+ay+beta" and rep["steps"] == []
+    clean = vehicle_log(
+        3, declared=DECL, outputs=("r", "ay", "beta"), noise={"r": 0.0, "ay": 0.0, "beta": 0.0}
+    ).bundle.runs["0"]
+    n = ident.session.data.runs[0].n_est
+    y = syn.bundle.runs["0"].signals["beta"][:n]
+    floor = nrmse([y], [clean.signals["beta"][:n]])
+    assert rep["sideslip"]["nrmse_final"] == pytest.approx(floor, rel=0.03)
+    assert "validation_nrmse_final" in rep["sideslip"]
+
+
+def test_decimated_log_fits_to_noise_level():
+    """Item 1, a 200 Hz log: decimated to 50 Hz (zero phase), the model simulated at 200 Hz
+    and its outputs decimated the same way: nothing added, intervals cover the truth."""
+    syn, ident = _run(fs=200.0, duration=40.0)
+    rep = ident.report
+    assert rep["baseline"]["static"]["identification_rate_hz"] == 50.0
+    assert rep["steps"] == []
+    for key, true in (
+        ("r.base/single_track.steering_ratio", 15.0),
+        ("r.base/single_track.cf_per_mass", 60.0),
+    ):
+        lo, hi = rep["final"]["ci95"][key]
+        assert lo <= true <= hi, (key, lo, hi)
+
+
+def test_backward_check_removes_a_stand_in():
+    """Item 2: on a saturating car the forward loop first adds a delay (the linear model
+    lacks saturation), then saturation; the backward check refits the delay out."""
+    _, ident = _run(
+        params=with_params(mu_f=0.8, mu_r=0.8), steer_rms_deg=14.0, v_mean=18.0, v_amp=4.0
+    )
+    rep = ident.report
+    assert _steps(rep) == [("tire_saturation", "r", "")]
+    assert [r["effect"] for r in rep["removed_by_backward_check"]] == ["time_delay"]
+    assert rep["steps"][0]["parameters"]["mu"] == pytest.approx(0.8, rel=0.05)
+
+
+def test_near_tie_reported_in_the_summary():
+    from aerohandling.identification.report import summary_text
+
+    doc = {
+        "data": "x.csv",
+        "kind": "vehicle_test",
+        "base_model": "single_track",
+        "baseline": {"nrmse": {"r": 0.5}},
+        "steps": [
+            {
+                "effect": "time_delay",
+                "channel": "r",
+                "target": "delta_sw",
+                "parameters": {"tau_s": 0.1},
+                "ci95": {},
+                "delta_bic": -50.0,
+                "nrmse_before": {"r": 0.5},
+                "nrmse_after": {"r": 0.4},
+                "alternatives": [{"effect": "tire_relaxation", "target": "", "delta_bic": -45.0}],
+            }
+        ],
+        "final": {
+            "nrmse": {"r": 0.4},
+            "model": "m",
+            "residual_white": True,
+            "unexplained": [],
+            "not_identifiable": [],
+        },
+    }
+    txt = summary_text(doc)
+    assert "near tie: time_delay/delta_sw vs tire_relaxation/-" in txt
