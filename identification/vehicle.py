@@ -68,7 +68,7 @@ from .core import (
     close_loop,
     fit_channel,
 )
-from .effects import coupling_term, drift_term, effects_for
+from .effects import band_term, coupling_term, drift_term, effects_for, noise_factors
 from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
@@ -261,19 +261,28 @@ def _lag(x: np.ndarray, tau: float, fs: float) -> np.ndarray:
 
 
 class SegmentNoise:
-    """One AR model per output (pooled over runs), each scaled to unit innovation variance;
-    segment ``i`` (a (run, output) pair) is whitened by its output's model. All filters are
-    padded to one length, so every segment drops the same ``lag`` start-up samples."""
+    """One AR model per output (pooled over runs); segment ``i`` (a (run, output) pair) is
+    whitened by its output's model and divided by that output's fixed ``scale`` (the base
+    model's innovation std), so every output counts with unit innovation variance and a
+    noise-shape effect (``coloured_disturbance``) that whitens an output better lowers its
+    residual sum. All filters are padded to one length, so every segment drops the same
+    ``lag`` start-up samples."""
 
-    def __init__(self, models: Mapping[str, NoiseModel], seg_channels: list[str]):
+    def __init__(
+        self,
+        models: Mapping[str, NoiseModel],
+        seg_channels: list[str],
+        scale: Mapping[str, float] | None = None,
+    ):
         self.models = dict(models)
         self.seg_channels = list(seg_channels)
+        self.scale = dict(scale or {ch: m.sigma for ch, m in self.models.items()})
         self._lag = max(m.w.size - 1 for m in self.models.values())
         self._w = {}
         for ch, m in self.models.items():
             w = np.zeros(self._lag + 1)
             w[: m.w.size] = m.w
-            self._w[ch] = w / m.sigma
+            self._w[ch] = w / self.scale[ch]
 
     @property
     def order(self) -> int:
@@ -290,6 +299,9 @@ class SegmentNoise:
     def whiten_channel(self, ch: str, x: np.ndarray) -> np.ndarray:
         from .stats import fir_valid
 
+        den = self.models[ch].den
+        if den.size > 1:
+            return signal.lfilter(self._w[ch], den, x, axis=0)[self._lag :]
         return fir_valid(self._w[ch], x)
 
     def whiten(self, x: np.ndarray) -> np.ndarray:
@@ -372,10 +384,8 @@ class VehicleProblem(ChannelProblem):
         self._noise = noise if noise is not None else self._fit_noise()
 
     def _fit_noise(self) -> SegmentNoise:
-        models = {
-            ch: fit_noise(model_free_residual(self.data, ch), self.fs, p_max=P_CAP)
-            for ch in self.outputs
-        }
+        self._mf = {ch: model_free_residual(self.data, ch) for ch in self.outputs}
+        models = {ch: fit_noise(self._mf[ch], self.fs, p_max=P_CAP) for ch in self.outputs}
         return SegmentNoise(models, [ch for _, ch in self.segs])
 
     def observations(self):
@@ -514,7 +524,22 @@ class VehicleProblem(ChannelProblem):
         ]
 
     def noise(self, terms, nl, residual, base):
-        return self._noise
+        """The fixed noise model; with a ``coloured_disturbance`` term, its output's AR model
+        refitted (same order) to the same model-free residual with the band factor."""
+        bands = [(i, t) for i, t in enumerate(terms) if t.effect == "coloured_disturbance"]
+        if not bands:
+            return self._noise
+        models = dict(self._noise.models)
+        for i, t in bands:
+            vals = {(0, p.name): nl[(i, p.name)] for p in t.params}
+            fac = noise_factors([t], vals)
+            m0 = self._noise.models[t.channel]
+            mf = getattr(self, "_mf", None) or {
+                ch: model_free_residual(self.data, ch) for ch in self.outputs
+            }
+            self._mf = mf
+            models[t.channel] = fit_noise(mf[t.channel], self.fs, order=m0.order, factors=fac)
+        return SegmentNoise(models, self._noise.seg_channels, self._noise.scale)
 
     def full_prediction(self, fit: ChannelFit) -> list[np.ndarray]:
         """Free-run prediction of every segment over its whole run."""
@@ -556,7 +581,7 @@ class VehicleProblem(ChannelProblem):
     # -- diagnosis ---------------------------------------------------------------------------
     def diagnose(self, fit: ChannelFit) -> Diagnosis:
         d = self.data
-        nz = self._noise
+        nz = fit.noise
         L = nz.lag
         white = self.split(fit.white)
         pred = self.split(fit.prediction)
@@ -710,9 +735,32 @@ class VehicleProblem(ChannelProblem):
         have = {(t.effect, t.channel, t.target) for t in fit.terms}
         out = []
         for spec in effects_for("vehicle_test", diag.families()):
+            if spec.name == "coloured_disturbance":
+                out += [
+                    t
+                    for t in self.band_terms(diag)
+                    if not any(u.noise and u.channel == t.channel for u in fit.terms)
+                ]
+                continue
             for term in self.make_terms(spec.name):
                 if (term.effect, term.channel, term.target) not in have:
                     out.append(term)
+        return out
+
+    def band_terms(self, diag: Diagnosis) -> list[Term]:
+        """``coloured_disturbance`` on each output with a residual PSD peak: a band factor
+        of its noise model centred at the strongest peak (a coloured disturbance, e.g. aero
+        yaw-moment gusts: it changes what is noise, never the prediction)."""
+        best: dict[str, Finding] = {}
+        for f in diag.findings:
+            if f.family == "spectral" and f.frequency_hz:
+                if f.channel not in best or f.p_value < best[f.channel].p_value:
+                    best[f.channel] = f
+        out = []
+        for ch, f in best.items():
+            fc = float(f.frequency_hz)
+            centre = Param("fn_hz", fc, 0.7 * fc, min(1.4 * fc, 0.45 * self.fs), False, (fc,), "Hz")
+            out.append(band_term(ch, centre, (0.03, 0.1)))
         return out
 
     def make_terms(self, effect: str) -> list[Term]:

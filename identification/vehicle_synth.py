@@ -89,6 +89,16 @@ def vehicle_log(
     if sensor.get("ay_lag"):
         a = math.exp(-1 / (fs * sensor["ay_lag"]))
         sig["ay"] = signal.lfilter([1 - a], [1, -a], sig["ay"], zi=[a * sig["ay"][0]])[0]
+    if sensor.get("yaw_gust"):
+        # a coloured yaw-moment disturbance (aero gusts): a narrow band (centre fn Hz,
+        # damping 0.05) of yaw acceleration through the yaw dynamics (~1/s), rms given on r
+        fn, rms = sensor["yaw_gust"]
+        wn = 2 * np.pi * fn
+        bq, aq = signal.bilinear([wn], [1, 2 * 0.05 * wn, wn**2], fs)
+        g = signal.lfilter(bq, aq, np.random.default_rng(seed + 999).standard_normal(n + 2000))
+        g = g[2000:] / np.std(g[2000:]) * rms
+        sig["r"] += g
+        sig["ay"] += g * np.mean(v)  # the body yaw in the turn: ay ~ v r of the gust
     for k in ("r", "ay", "beta", "p", "q"):
         sig[k] = sig[k] + rng.standard_normal(n) * nz[k]
     keep = ["v", "delta_sw", *outputs, "ax"]

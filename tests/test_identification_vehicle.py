@@ -298,3 +298,15 @@ def test_near_tie_reported_in_the_summary():
     }
     txt = summary_text(doc)
     assert "near tie: time_delay/delta_sw vs tire_relaxation/-" in txt
+
+
+def test_coloured_yaw_disturbance_named_not_absorbed():
+    """Item 6: a narrow band of yaw-moment gusts (1.5 Hz) is named coloured_disturbance (a
+    noise-model factor estimated on the model-free residual), not absorbed by the noise
+    model nor mistaken for a vehicle effect."""
+    _, ident = _run(sensor={"yaw_gust": (1.5, 0.004)})
+    rep = ident.report
+    bands = [s for s in rep["steps"] if s["effect"] == "coloured_disturbance"]
+    assert bands and {s["channel"] for s in bands} <= {"r", "ay"}
+    assert all(s["parameters"]["fn_hz"] == pytest.approx(1.5, abs=0.1) for s in bands)
+    assert {e for e, _, _ in _steps(rep)} == {"coloured_disturbance"}
