@@ -1230,7 +1230,7 @@ def contradictions(session: VehicleSession, fin: ChannelFit) -> list[dict]:
 
 def _profiles(session: VehicleSession, result: LoopResult) -> dict:
     """Profile likelihood of the steering ratio (when not declared) on the final structure:
-    the ratio held at values from 10 to 30, everything else refitted."""
+    the ratio held at five values from 10 to 30, everything else refitted."""
     d = session.data
     pr = session.problem
     fin = result.final[pr.channel]
@@ -1244,7 +1244,7 @@ def _profiles(session: VehicleSession, result: LoopResult) -> dict:
     ref = m2ll(fin)
     rows = []
     base = fin.terms[0]
-    for ratio in (10.0, 13.0, 16.0, 19.0, 22.0, 26.0, 30.0):
+    for ratio in (10.0, 14.0, 18.0, 24.0, 30.0):
         ps = tuple(
             _p("ratio", ratio, ratio - 1e-9, ratio + 1e-9, (ratio,), "") if p.name == "ratio" else p
             for p in base.params
