@@ -415,7 +415,12 @@ def vehicle_test(
     """A 60 s road log of a single-track car (ratio 15, c_f 60, c_r 90 m/s^2/rad, a/L 0.42,
     k^2 = a b; speed 8-22 m/s), random steering below ~1 Hz, white sensor noise, ``effect``
     injected."""
-    from .vehicle import FRONT_SHARE_DEFAULT, simulate
+    from .vehicle import FRONT_SHARE_DEFAULT
+    from .vehicle_plant import PlantParams, simulate_vehicle
+
+    def simulate(d, v, fs, cf, cr, a, b, k2, sigma):  # road-wheel angle in: ratio 1
+        out = simulate_vehicle(PlantParams(a + b, a, k2, 1.0, cf, cr, sigma), d, v, fs)
+        return out["r"], out["ay"]
 
     if effect is not None and effect not in VT_EFFECTS:
         raise ValueError(f"unknown effect {effect!r}: allowed {sorted(VT_EFFECTS)}")
@@ -434,7 +439,7 @@ def vehicle_test(
     d_in = np.interp(t - tau, t, dsw) / VEHICLE_TRUTH["ratio"]
     sigma = val if effect == "tire_relaxation" else 0.0
     cf, cr = VEHICLE_TRUTH["cf"], VEHICLE_TRUTH["cr"]
-    r, ay = simulate(d_in, v, fs, cf, cr, a, b, a * b, sigma, 2)
+    r, ay = simulate(d_in, v, fs, cf, cr, a, b, a * b, sigma)
 
     # steering torque ~ front-axle force (aligning torque through the trail); per unit mass
     # the front force is (b ay + k^2 r') / L from the force and moment balances
@@ -446,7 +451,7 @@ def vehicle_test(
     if effect == "steering_compliance":
         for _ in range(3):  # fixed point of the compliance loop
             d_c = d_in - val * tsw
-            r, ay = simulate(d_c, v, fs, cf, cr, a, b, a * b, sigma, 2)
+            r, ay = simulate(d_c, v, fs, cf, cr, a, b, a * b, sigma)
             tsw = TORQUE_PER_FRONT_ACCEL * front(r, ay)
         truth = {"k_c": val}
     ax = np.gradient(v, 1 / fs) + signal.filtfilt(bb, aa, rng.standard_normal(n)) * 0.3

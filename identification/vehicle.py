@@ -68,7 +68,7 @@ from .core import (
     close_loop,
     fit_channel,
 )
-from .effects import band_term, coupling_term, drift_term, effects_for, noise_factors
+from .effects import coupling_term, drift_term, effects_for
 from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
@@ -119,6 +119,7 @@ PRIORS: dict[str, tuple[float, float, str]] = {
     "sensor_bias/delta_sw.bias": (-0.35, 0.35, "steering-angle offset, rad (20 deg) [est]"),
     "imu_misalignment.e": (-0.5, 0.5, "roll/pitch rate leaking into the yaw gyro [est]"),
     "coupling/ax.kappa": (-0.6, 0.6, "ax in ay: mount yaw misalignment up to ~30 deg [est]"),
+    "coloured_disturbance.ratio": (1.5, 40.0, "band peak over the background [est]"),
     "steering_compliance.k_c": (0.0, 0.05, "road-wheel angle lost per N m, rad/(N m) [est]"),
 }
 
@@ -381,10 +382,12 @@ class VehicleProblem(ChannelProblem):
         self.segs = [(k, ch) for k in range(len(data.runs)) for ch in self.outputs]
         self._y = [data.runs[k].sig[ch][: data.runs[k].n_est] for k, ch in self.segs]
         self._cache: dict = {}
+        self._mf = {ch: model_free_residual(data, ch) for ch in self.outputs}
+        self._band_noise: dict = {}
+        self._band_memo: dict = {}
         self._noise = noise if noise is not None else self._fit_noise()
 
     def _fit_noise(self) -> SegmentNoise:
-        self._mf = {ch: model_free_residual(self.data, ch) for ch in self.outputs}
         models = {ch: fit_noise(self._mf[ch], self.fs, p_max=P_CAP) for ch in self.outputs}
         return SegmentNoise(models, [ch for _, ch in self.segs])
 
@@ -513,7 +516,8 @@ class VehicleProblem(ChannelProblem):
         if t.effect == "coupling":
             return run.sig[t.target] - run.sig[t.target][:n_est].mean()
         if t.effect == "imu_misalignment":
-            return run.sig[t.target]
+            # about its estimation-part mean: the rate gyro's own bias is not the leak
+            return run.sig[t.target] - run.sig[t.target][:n_est].mean()
         raise KeyError(f"no column for {t.effect}")
 
     def design(self, terms, nl, fixed):
@@ -525,21 +529,25 @@ class VehicleProblem(ChannelProblem):
 
     def noise(self, terms, nl, residual, base):
         """The fixed noise model; with a ``coloured_disturbance`` term, its output's AR model
-        refitted (same order) to the same model-free residual with the band factor."""
-        bands = [(i, t) for i, t in enumerate(terms) if t.effect == "coloured_disturbance"]
+        refitted (same order) to the same model-free residual with the term's band factor,
+        whose centre, damping and peak ratio were estimated on that residual
+        (:meth:`_band_start`; 3 parameters counted in the BIC)."""
+        bands = [t for t in terms if t.effect == "coloured_disturbance"]
         if not bands:
             return self._noise
+        key = tuple(t.info for t in bands)
+        hit = self._band_noise.get(key)
+        if hit is not None:
+            return hit
         models = dict(self._noise.models)
-        for i, t in bands:
-            vals = {(0, p.name): nl[(i, p.name)] for p in t.params}
-            fac = noise_factors([t], vals)
+        for t in bands:
+            z = t.get("zeta")
+            fac = [("band", t.get("fn_hz"), z, min(0.999, z * t.get("ratio")))]
             m0 = self._noise.models[t.channel]
-            mf = getattr(self, "_mf", None) or {
-                ch: model_free_residual(self.data, ch) for ch in self.outputs
-            }
-            self._mf = mf
-            models[t.channel] = fit_noise(mf[t.channel], self.fs, order=m0.order, factors=fac)
-        return SegmentNoise(models, self._noise.seg_channels, self._noise.scale)
+            models[t.channel] = fit_noise(self._mf[t.channel], self.fs, order=m0.order, factors=fac)
+        out = SegmentNoise(models, self._noise.seg_channels, self._noise.scale)
+        self._band_noise[key] = out
+        return out
 
     def full_prediction(self, fit: ChannelFit) -> list[np.ndarray]:
         """Free-run prediction of every segment over its whole run."""
@@ -758,9 +766,43 @@ class VehicleProblem(ChannelProblem):
                     best[f.channel] = f
         out = []
         for ch, f in best.items():
-            fc = float(f.frequency_hz)
-            centre = Param("fn_hz", fc, 0.7 * fc, min(1.4 * fc, 0.45 * self.fs), False, (fc,), "Hz")
-            out.append(band_term(ch, centre, (0.03, 0.1)))
+            fc, z, ratio = self._band_start(ch, float(f.frequency_hz))
+            info = (("fn_hz", fc), ("zeta", z), ("ratio", ratio), ("extra_k", 3))
+            out.append(Term("coloured_disturbance", ch, "", (), None, 1.0, True, info))
+        return out
+
+    def _band_start(self, ch: str, fc: float) -> tuple[float, float, float]:
+        """Band factor (centre near ``fc``, damping, peak ratio) that best whitens the
+        model-free residual of ``ch`` (the noise model's own data), at the base model's AR
+        order: a noise-model parameter estimated where the noise model is."""
+        from scipy import optimize
+
+        memo = self._band_memo.get((ch, fc))
+        if memo is not None:
+            return memo
+        m0 = self._noise.models[ch]
+        mf = self._mf[ch]
+        lo, hi = 0.7 * fc, min(1.4 * fc, 0.45 * self.fs)
+
+        def par(x):
+            f = float(np.clip(fc * np.exp(x[0]), lo, hi))
+            return (
+                f,
+                float(np.clip(np.exp(x[1]), 0.006, 0.49)),
+                float(np.clip(1.0 + np.exp(x[2]), 1.01, 39.0)),
+            )
+
+        def cost(x):
+            f, z, ra = par(x)
+            fac = [("band", f, z, min(0.999, z * ra))]
+            return np.log(fit_noise(mf, self.fs, order=m0.order, factors=fac).sigma)
+
+        x0 = np.array([0.0, np.log(0.05), np.log(4.0)])
+        res = optimize.minimize(
+            cost, x0, method="Nelder-Mead", options={"xatol": 1e-3, "fatol": 1e-6, "maxfev": 200}
+        )
+        out = par(res.x)
+        self._band_memo[(ch, fc)] = out
         return out
 
     def make_terms(self, effect: str) -> list[Term]:
@@ -905,6 +947,14 @@ class VehicleProblem(ChannelProblem):
 
     def plausible(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
         bad = self.outside_priors(fit, [0, ti])
+        t = fit.terms[ti]
+        if t.effect == "coloured_disturbance":
+            lo, hi = self.priors["coloured_disturbance.ratio"][:2]
+            if not lo <= t.get("ratio") <= hi:
+                bad.append(
+                    f"coloured_disturbance.ratio = {t.get('ratio'):.3g} outside the prior "
+                    f"[{lo:g}, {hi:g}]"
+                )
         if bad:
             return False, "prior decided: " + "; ".join(bad)
         return True, ""
@@ -1070,6 +1120,8 @@ class VehicleSession:
                 out[n.replace("_rad", "_deg")] = math.degrees(vals[n])
                 ci[n.replace("_rad", "_deg")] = [math.degrees(x) for x in cis[n]]
             return out, ci
+        if t.effect == "coloured_disturbance":
+            return {k: float(t.get(k)) for k in ("fn_hz", "zeta", "ratio")}, {}
         if t.effect == "imu_misalignment":
             e = vals["e"]
             lo, hi = cis["e"]
@@ -1187,6 +1239,7 @@ class VehicleSession:
         }
         out = {"validation": val, "contradictions": contradictions(self, fin)}
         out["removed_by_backward_check"] = list(getattr(self, "removed", []))
+        out["priors"] = {k: {"range": [v[0], v[1]], "why": v[2]} for k, v in pr.priors.items()}
         out.update(_profiles(self, result))
         if "beta" in pr.outputs:
             y = pr.split(pr.observations())["beta"]
@@ -1272,8 +1325,10 @@ def _interval(rows):
 
 
 def simulate(delta, v, fs, cf, cr, a, b, k2, sigma=0.0, n_sub=None):
-    """(r, ay) of the linear single track for the road-wheel angle ``delta`` (rad) held as
-    sampled (kept for callers of the old API; the shared model underneath)."""
+    """(r, ay) of the linear single track for the road-wheel angle ``delta`` (rad), inputs
+    linear between samples. Kept for the old call signature only (benchmarks/
+    bench_single_track.py compares against it): the shared model underneath, ``n_sub``
+    ignored (the private RK4 kernel this name once was is gone)."""
     p = PlantParams(a + b, a, k2, 1.0, cf, cr, sigma)
     out = simulate_vehicle(p, np.asarray(delta, float), np.asarray(v, float), fs)
     return out["r"], out["ay"]

@@ -152,20 +152,6 @@ def test_imu_misalignment_roll_rate_into_yaw():
     assert s["parameters"]["e"] == pytest.approx(0.08, abs=0.015)
 
 
-@pytest.mark.slow
-def test_tire_saturation_found_and_diagnosed():
-    """Item 6: a saturating tyre (mu 0.8) at high |ay|: the baseline residual grows with
-    |ay| (rms per |ay| quartile rising), and tire_saturation is added with mu near 0.8."""
-    _, ident = _run(
-        params=with_params(mu_f=0.8, mu_r=0.8), steer_rms_deg=14.0, v_mean=18.0, v_amp=4.0
-    )
-    rep = ident.report
-    bins = ident.result.base_diag["r+ay"].arrays["ay.ay_bins"]["residual_rms"]
-    assert bins[-1] > 2 * bins[0]
-    s = next(s for s in rep["steps"] if s["effect"] == "tire_saturation")
-    assert s["parameters"]["mu"] == pytest.approx(0.8, rel=0.1)
-
-
 def test_prior_decides_and_is_reported():
     """Item 7: no hard caps, stated priors; narrowing one makes it decide, and it says so."""
     syn = vehicle_log(3, declared=DECL, params=with_params(relaxation_length=1.2))
@@ -175,6 +161,7 @@ def test_prior_decides_and_is_reported():
     a = next(a for a in rep["candidates"] if a["effect"] == "tire_relaxation")
     assert "prior decided" in a["reason"] and "[0, 0.5]" in a["reason"]
     assert any("prior decided" in n for n in rep["notes"])
+    assert rep["priors"]["tire_relaxation.sigma_m"]["range"] == [0.0, 0.5]
     with pytest.raises(ValueError, match="unknown prior"):
         identify(syn.bundle, "single_track", priors={"nonsense": (0, 1)})
 
@@ -255,16 +242,23 @@ def test_decimated_log_fits_to_noise_level():
         assert lo <= true <= hi, (key, lo, hi)
 
 
-def test_backward_check_removes_a_stand_in():
-    """Item 2: on a saturating car the forward loop first adds a delay (the linear model
-    lacks saturation), then saturation; the backward check refits the delay out."""
+def test_tire_saturation_found_and_the_stand_in_removed():
+    """Items 2, 6: a saturating car (mu 0.8, |ay| up to 8 m/s^2): the baseline residual
+    grows with |ay| (rms per |ay| quartile rising); in round 1 a delay (standing in for the
+    saturation the linear model lacks) and saturation both pass the rule; saturation is
+    added with mu ~0.8 and nothing else stays in the final model."""
     _, ident = _run(
         params=with_params(mu_f=0.8, mu_r=0.8), steer_rms_deg=14.0, v_mean=18.0, v_amp=4.0
     )
     rep = ident.report
     assert _steps(rep) == [("tire_saturation", "r", "")]
     assert [r["effect"] for r in rep["removed_by_backward_check"]] == ["time_delay"]
+    # the saturation diagnostic: the baseline ay residual rms grows with |ay| (quartiles)
+    bins = ident.result.base_diag["r+ay"].arrays["ay.ay_bins"]["residual_rms"]
+    assert bins[-1] > 2 * bins[0] and bins == sorted(bins)
     assert rep["steps"][0]["parameters"]["mu"] == pytest.approx(0.8, rel=0.05)
+    fp = rep["final"]["parameters"]
+    assert fp["r.base/single_track.cf_per_mass"] == pytest.approx(60.0, rel=0.05)
 
 
 def test_near_tie_reported_in_the_summary():
