@@ -248,17 +248,46 @@ def test_tire_saturation_found_and_the_stand_in_removed():
     saturation the linear model lacks) and saturation both pass the rule; saturation is
     added with mu ~0.8 and nothing else stays in the final model."""
     _, ident = _run(
-        params=with_params(mu_f=0.8, mu_r=0.8), steer_rms_deg=14.0, v_mean=18.0, v_amp=4.0
+        params=with_params(mu_f=0.8, mu_r=0.8), steer_rms_deg=10.0, v_mean=18.0, v_amp=4.0
     )
     rep = ident.report
     assert _steps(rep) == [("tire_saturation", "r", "")]
-    assert [r["effect"] for r in rep["removed_by_backward_check"]] == ["time_delay"]
+    delay = [a for a in rep["candidates"] if a["effect"] == "time_delay" and a["round"] == 1]
+    assert delay and delay[0]["accepted"] and delay[0]["outcome"] == "not added"
     # the saturation diagnostic: the baseline ay residual rms grows with |ay| (quartiles)
     bins = ident.result.base_diag["r+ay"].arrays["ay.ay_bins"]["residual_rms"]
     assert bins[-1] > 2 * bins[0] and bins == sorted(bins)
     assert rep["steps"][0]["parameters"]["mu"] == pytest.approx(0.8, rel=0.05)
     fp = rep["final"]["parameters"]
     assert fp["r.base/single_track.cf_per_mass"] == pytest.approx(60.0, rel=0.05)
+
+
+def test_backward_check_removes_an_effect_the_final_model_does_not_need():
+    """Item 2: the final hypothesis is checked as a whole: an effect that no longer lowers
+    the BIC by 10 in the final model (here a yaw-rate bias on a clean log) is refitted out
+    and reported in removed_by_backward_check."""
+    from aerohandling.identification.core import LoopResult, Step, fit_channel
+
+    syn = vehicle_log(3, declared=DECL)
+    session = VehicleSession(syn.bundle, "single_track")
+    pr = session.problem
+    base = fit_channel(pr, pr.base_terms())
+    bias = pr.make_terms("sensor_bias")[0]
+    assert (bias.effect, bias.channel) == ("sensor_bias", "r")
+    fin = fit_channel(pr, base.terms + (bias,), noise=base.noise)
+    dg = pr.diagnose(base)
+    step = Step(bias, base, fin, dg, fin.bic - base.bic, {}, {})
+    res = LoopResult(
+        {pr.channel: base},
+        {pr.channel: dg},
+        {pr.channel: fin},
+        {pr.channel: pr.diagnose(fin)},
+        [step],
+        [],
+    )
+    out = session._prune(res, None)
+    assert out.steps == [] and len(out.final[pr.channel].terms) == 1
+    assert [r["effect"] for r in session.removed] == ["sensor_bias"]
 
 
 def test_near_tie_reported_in_the_summary():
