@@ -149,8 +149,9 @@ def _write_outputs(ident: Identification, out_dir: str | Path, bar: Any) -> tupl
     pj, ph = out / "identification.json", out / "report.html"
     files = [(pj, ident.json_text), (ph, html)]
     export = getattr(ident.session, "export_yaml", None)
-    if export is not None:  # vehicle tests: the identified vehicle as a vehicle file
-        files.append((out / "identified_vehicle.yaml", export(ident.result)))
+    text = export(ident.result) if export is not None else None
+    if text is not None:  # vehicle tests: the identified vehicle as a vehicle file
+        files.append((out / "identified_vehicle.yaml", text))
     # both are staged (each atomically) and only then renamed over the old pair: a full disk
     # while writing the second must not leave a new JSON beside an old (or no) report
     staged: list[tuple[Path, Path]] = []
@@ -174,6 +175,9 @@ def _write_outputs(ident: Identification, out_dir: str | Path, bar: Any) -> tupl
         ) from None
     for tmp, final in staged:
         os.replace(tmp, final)
+    if export is not None and text is None:  # no valid vehicle: no stale file beside the JSON
+        with contextlib.suppress(OSError):
+            (out / "identified_vehicle.yaml").unlink()
     return pj, ph
 
 

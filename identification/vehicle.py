@@ -1175,15 +1175,21 @@ class VehicleSession:
             steering_play=p.steering_play,
         )
 
-    def export_yaml(self, result: LoopResult) -> str:
+    def export_yaml(self, result: LoopResult) -> str | None:
         """``identified_vehicle.yaml``: the final model as a vehicle file
         (:func:`aerohandling.vehicle.export.vehicle_yaml`; mass from ``vehicle.mass_kg`` or the
-        template's, marked an estimate)."""
+        template's, marked an estimate); None where the identified values are not a valid
+        vehicle (e.g. an implausible steering ratio; the report's ``vehicle_export`` says why).
+        """
         from aerohandling.vehicle.export import vehicle_yaml
 
-        p = self.identified_params(result.final[self.problem.channel])
-        name = str((self.bundle.vehicle or {}).get("name") or "identified vehicle")
-        return vehicle_yaml(p, mass=self.data.mass, name=name, source=self.bundle.path.name)
+        try:
+            p = self.identified_params(result.final[self.problem.channel])
+            name = str((self.bundle.vehicle or {}).get("name") or "identified vehicle")
+            return vehicle_yaml(p, mass=self.data.mass, name=name, source=self.bundle.path.name)
+        except ValueError as err:
+            self._export_refused = str(err)
+            return None
 
     def evidence(self, step: Step) -> str:
         return "; ".join(f.description for f in step.diag_before.findings[:4])
@@ -1239,6 +1245,12 @@ class VehicleSession:
         }
         out = {"validation": val, "contradictions": contradictions(self, fin)}
         out["removed_by_backward_check"] = list(getattr(self, "removed", []))
+        self._export_refused = None
+        ok = self.export_yaml(result) is not None
+        out["vehicle_export"] = {
+            "file": "identified_vehicle.yaml" if ok else None,
+            "refused": self._export_refused,
+        }
         out["priors"] = {k: {"range": [v[0], v[1]], "why": v[2]} for k, v in pr.priors.items()}
         out.update(_profiles(self, result))
         if "beta" in pr.outputs:
