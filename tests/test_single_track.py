@@ -108,7 +108,7 @@ def test_zoh_hold_equals_the_exact_matrix_exponential(vp, relax):
             np.max(np.abs(res.ay - ref[:, 1])) / rms(ref[:, 1]),
             np.max(np.abs(res.beta - ref[:, 2])) / rms(ref[:, 2]),
         )
-        # default sub-steps (h x fastest rate <= 0.5): max error ~2e-5 of the rms
+        # default sub-steps (h x fastest rate <= 0.5): max error <= 5.4e-5 of the rms (beta)
         assert err < tol, (err, res.n_sub)
     # a rough input (random walk, every sample a step): default < 1e-4, 8 sub-steps < 1e-6
     walk = np.cumsum(rng.normal(0, 0.02, n))
@@ -287,6 +287,8 @@ def test_bad_parameters_and_inputs_are_refused_naming_them(lin):
         simulate(lin, np.zeros(5), 20.0, 50.0, hold="cubic")
     with pytest.raises(ValueError, match="v must be a scalar or have the shape"):
         simulate(lin, np.zeros(5), np.zeros(4), 50.0)
+    with pytest.raises(ValueError, match="v must be finite: sample 2 is nan"):
+        simulate(lin, np.zeros(5), np.array([20, 20, np.nan, 20, 20.0]), 50.0)
     with pytest.raises(ValueError, match="x0 must be"):
         simulate(lin, np.zeros(5), 20.0, 50.0, x0=(0.0, 0.0, 0.0))
 
@@ -321,3 +323,60 @@ def test_env_plant_yaw_gain_matches_the_single_track(vp, lin):
     shortfall = 1 - r_plant / st.r[-1]
     assert shortfall == pytest.approx(twist / dsw, rel=5e-3)
     assert shortfall == pytest.approx(0.0746, abs=1e-3)
+
+
+def test_a_first_sample_beyond_the_friction_limit_starts_unsteady_and_says_so(lin):
+    # rear-limited car (mu_r 0.3, mu_f 1): a 1 rad wheel angle at 30 m/s asks the rear for
+    # more than it has: no steady state on the branch from straight ahead (it spins)
+    p = replace(lin, mu_f=1.0, mu_r=0.3)
+    res = simulate(p, np.full(200, 1.0), 30.0, 50.0)
+    assert not res.steady_start
+    cap = G * (1.0 * 1.57 + 0.3 * 1.05) / 2.62
+    assert np.all(np.isfinite(res.r)) and np.all(np.abs(res.ay) <= cap * (1 + 1e-9))
+    assert res.r[-1] > 10 * res.r[0] > 0  # the start was the last steady state reached
+    b, r, ok = steady_state(p, 1.0, 30.0)
+    assert not ok and r == pytest.approx(res.r[0])
+    # the same car at a small angle: steady
+    assert simulate(p, np.full(20, 0.2), 30.0, 50.0).steady_start
+    # front-limited (both 0.3): past the front peak a steady plough state exists
+    both = replace(lin, mu_f=0.3, mu_r=0.3)
+    res = simulate(both, np.full(50, 3.0), 30.0, 50.0)
+    assert res.steady_start and np.ptp(res.r) < 1e-12
+    assert res.alpha_f[0] > 0.15  # front far beyond its peak slip
+
+
+def test_linear_hold_with_play_bank_and_varying_speed_runs_and_differs_from_zoh(lin):
+    p = replace(lin, steering_play=0.02, mu_f=1.0, mu_r=1.0, relaxation_length=0.3)
+    n = 500
+    t = np.arange(n) / 50.0
+    dsw = 0.3 * np.sin(2 * np.pi * 0.4 * t)
+    v = 15 + 5 * t / t[-1]
+    bank = 0.03 * np.sin(2 * np.pi * 0.1 * t)
+    a = simulate(p, dsw, v, 50.0, bank=bank, hold="linear")
+    b = simulate(p, dsw, v, 50.0, bank=bank)
+    assert np.all(np.isfinite(a.r)) and a.steady_start
+    rel = rms(a.r - b.r) / rms(b.r)
+    assert 1e-3 < rel < 0.1  # the linear hold leads the held input by about half a sample
+
+
+@pytest.mark.parametrize("sigma", [0.0, 0.45])
+def test_linear_hold_reproduces_the_former_identification_model(lin, sigma):
+    """hold="linear" is the former identification model (identification.vehicle.simulate,
+    inputs linear between samples) at constant speed, to RK4 accuracy; with a varying speed
+    they differ by the -beta v'/v term that model drops (v_y is the state here)."""
+    from aerohandling.identification import vehicle as old
+
+    p = replace(lin, relaxation_length=sigma)
+    rng = np.random.default_rng(5)
+    fs, n = 20.0, 1200
+    dsw = np.cumsum(rng.normal(0, 0.03, n))
+    v = np.full(n, 18.0)
+    r_old, ay_old = old.simulate(dsw / 15.0, v, fs, p.cf, p.cr, p.a, p.b, p.k2, sigma, n_sub=16)
+    new = simulate(p, dsw, v, fs, hold="linear", substeps=16)
+    assert np.max(np.abs(new.r - r_old)) / rms(r_old) < 1e-9
+    assert np.max(np.abs(new.ay - ay_old)) / rms(ay_old) < 1e-9
+    vv = 18.0 + 6.0 * np.sin(np.arange(n) / 60.0)
+    r_old, _ = old.simulate(dsw / 15.0, vv, fs, p.cf, p.cr, p.a, p.b, p.k2, sigma, n_sub=16)
+    new = simulate(p, dsw, vv, fs, hold="linear", substeps=16)
+    gap = rms(new.r - r_old) / rms(r_old)
+    assert 1e-6 < gap < 1e-2, gap
