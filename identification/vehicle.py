@@ -444,12 +444,18 @@ class VehicleProblem(ChannelProblem):
         }
         return p, mods
 
-    def simulate_run(self, k: int, p: PlantParams, mods: dict) -> dict[str, np.ndarray]:
-        """Free-run outputs of run ``k`` over the whole run, at the identification rate."""
+    def simulate_run(
+        self, k: int, p: PlantParams, mods: dict, est_only: bool = False
+    ) -> dict[str, np.ndarray]:
+        """Free-run outputs of run ``k`` over the whole run, at the identification rate
+        (``est_only``: the estimation part only, where that is exact: at the data's rate the
+        outputs there depend on past inputs only; a decimated log's zero-phase filter also
+        looks ahead, so it is simulated whole)."""
         d = self.data
         run = d.runs[k]
         bank = mods["bank"].get("bank_rad", mods["bank"].get(f"bank_rad_{run.id}", 0.0))
-        key = (k, p, mods["tau"], mods["offset"], mods["k_c"], bank)
+        n_raw = run.n_est if (est_only and d.q == 1) else run.raw["delta_sw"].size
+        key = (k, p, mods["tau"], mods["offset"], mods["k_c"], bank, n_raw)
         hit = self._cache.get(key)
         if hit is not None:
             return hit
@@ -463,14 +469,16 @@ class VehicleProblem(ChannelProblem):
         dsw = dsw - mods["offset"]
         if mods["k_c"] and d.has_tsw:
             dsw = dsw - mods["k_c"] * p.steering_ratio * run.raw["T_sw"]
-        out = simulate_vehicle(p, dsw, run.raw["v"], fs0, bank, self.hold)
+        out = simulate_vehicle(p, dsw[:n_raw], run.raw["v"][:n_raw], fs0, bank, self.hold)
         res = {ch: d.decimate(out[ch]) for ch in ("r", "ay", "beta")}
         if len(self._cache) > 512:
             self._cache.clear()
         self._cache[key] = res
         return res
 
-    def full_design(self, terms, nl) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    def full_design(
+        self, terms, nl, est_only: bool = False
+    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """(y0, X) per segment over the WHOLE run (the estimation part is the first n_est)."""
         d = self.data
         p, mods = self.plant(terms, nl)
@@ -480,7 +488,7 @@ class VehicleProblem(ChannelProblem):
         for k, ch in self.segs:
             run = d.runs[k]
             if k not in sims:
-                sims[k] = self.simulate_run(k, p, mods)
+                sims[k] = self.simulate_run(k, p, mods, est_only)
             y0 = sims[k][ch].copy()
             n = y0.size
             X = np.zeros((n, len(lin)))
@@ -488,7 +496,7 @@ class VehicleProblem(ChannelProblem):
                 t = terms[i]
                 if t.channel != ch:
                     continue
-                X[:, j] = self._column(run, t, sims[k], ch)
+                X[:, j] = self._column(run, t, sims[k], ch)[:n]
             lag = next(
                 (
                     nl[(i, "tau_s")]
@@ -521,7 +529,7 @@ class VehicleProblem(ChannelProblem):
         raise KeyError(f"no column for {t.effect}")
 
     def design(self, terms, nl, fixed):
-        y0s, Xs = self.full_design(terms, nl)
+        y0s, Xs = self.full_design(terms, nl, est_only=True)
         ns = [self.data.runs[k].n_est for k, _ in self.segs]
         return [a[:n] for a, n in zip(y0s, ns, strict=True)], [
             a[:n] for a, n in zip(Xs, ns, strict=True)
