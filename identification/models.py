@@ -58,8 +58,8 @@ MODELS: dict[str, ModelSpec] = {
     "single_track": ModelSpec(
         "single_track",
         "vehicle_test",
-        "linear single-track (bicycle) model, speed-varying; steering ratio and axle "
-        "cornering stiffnesses fitted",
+        "the project's single-track model (vehicle/single_track.py), speed-varying; steering "
+        "ratio and axle cornering stiffnesses fitted to r and ay (and beta) jointly",
         _vehicle,
     ),
     "spectral": ModelSpec(

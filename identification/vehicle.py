@@ -68,7 +68,7 @@ from .core import (
     close_loop,
     fit_channel,
 )
-from .effects import coupling_term, drift_term, effects_for
+from .effects import coupling_term, drift_term, effects_for, joint_wald_p
 from .protocols import Figure, Log, ParamIntervals, ParamValues
 from .stats import (
     NoiseModel,
@@ -876,7 +876,9 @@ class VehicleProblem(ChannelProblem):
             else:
                 names = [f"bank_rad_{r.id}" for r in d.runs]
             ps = tuple(_p(n, 0.0, -0.3, 0.3, (-0.02, 0.0, 0.02), "rad") for n in names)
-            return [Term(effect, "r", "", ps, primary=names[0])]
+            # one run: its bank's interval must exclude 0; several: a joint Wald test of all
+            # the runs' banks (plausible()), since a level road in one run says nothing
+            return [Term(effect, "r", "", ps, primary=names[0] if len(names) == 1 else None)]
         if effect == "steering_friction":
             return [
                 Term(
@@ -956,6 +958,10 @@ class VehicleProblem(ChannelProblem):
     def plausible(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
         bad = self.outside_priors(fit, [0, ti])
         t = fit.terms[ti]
+        if t.effect == "road_bank" and t.primary is None:
+            p = joint_wald_p(fit, ti)
+            if not p < ALPHA:
+                return False, f"joint Wald test of the per-run bank angles p = {p:.3g}"
         if t.effect == "coloured_disturbance":
             lo, hi = self.priors["coloured_disturbance.ratio"][:2]
             if not lo <= t.get("ratio") <= hi:

@@ -333,3 +333,25 @@ def test_coloured_yaw_disturbance_named_not_absorbed():
     assert bands and {s["channel"] for s in bands} <= {"r", "ay"}
     assert all(s["parameters"]["fn_hz"] == pytest.approx(1.5, abs=0.1) for s in bands)
     assert {e for e, _, _ in _steps(rep)} == {"coloured_disturbance"}
+
+
+def test_two_runs_bank_per_run():
+    """Several runs: one problem with (run, output) segments, a hold-out tail per run, and
+    a bank angle per run (0 in run a, 2.3 deg in run b)."""
+    from dataclasses import replace as dc_replace
+
+    from aerohandling.measurements.bundle import Run
+
+    a = vehicle_log(4, declared=DECL, duration=40.0).bundle
+    b = vehicle_log(5, declared=DECL, duration=40.0, bank=0.04).bundle
+    runs = {
+        "a": Run("a", a.runs["0"].t, a.runs["0"].signals),
+        "b": Run("b", b.runs["0"].t, b.runs["0"].signals),
+    }
+    bundle = dc_replace(a, runs=runs)
+    ident = identify(bundle, "single_track")
+    rep = ident.report
+    assert len(ident.session.problem.segs) == 4
+    s = next(s for s in rep["steps"] if s["effect"] == "road_bank")
+    assert s["parameters"]["bank_rad_b"] == pytest.approx(0.04, abs=0.004)
+    assert abs(s["parameters"]["bank_rad_a"]) < 0.004
