@@ -103,6 +103,11 @@ PRIORS: dict[str, tuple[float, float, str]] = {
     "cf": (5.0, 400.0, "axle cornering stiffness / mass, m/s^2/rad: cars, SUVs, trucks [est]"),
     "cr": (5.0, 400.0, "axle cornering stiffness / mass, m/s^2/rad [est]"),
     "steering_ratio": (5.0, 40.0, "steering-wheel / road-wheel angle (vehicle.params)"),
+    "understeer_gradient": (
+        0.0,
+        0.03,
+        "rad/(m/s^2): road cars understeer (K_us > 0; 0.03 = 17 deg/g, a truck) [est]",
+    ),
     "time_delay.tau_s": (-1.0, 1.0, "CAN-IMU skew, s: logs misaligned beyond this [est]"),
     "first_order_lag.tau_s": (0.0, 1.0, "sensor filter time constant, s [est]"),
     "tire_relaxation.sigma_m": (0.0, 5.0, "relaxation length, m: ~0.3-1.5 for car tyres [est]"),
@@ -597,6 +602,8 @@ class VehicleProblem(ChannelProblem):
     # -- diagnosis ---------------------------------------------------------------------------
     def diagnose(self, fit: ChannelFit) -> Diagnosis:
         d = self.data
+        if not hasattr(self, "_base_prior_bad"):  # the loop diagnoses the baseline first
+            self._base_prior_bad = self._prior_bad_keys(self.outside_priors(fit, [0]))
         nz = fit.noise
         L = nz.lag
         white = self.split(fit.white)
@@ -953,10 +960,28 @@ class VehicleProblem(ChannelProblem):
                 x = self.prior_value(t, n, v)
                 if not lo <= x <= hi:
                     bad.append(f"{key} = {x:.4g} outside the prior [{lo:g}, {hi:g}] ({pname})")
+            if t.effect == "base":
+                d = self.data
+                v = fit.term_values(ti)
+                a = v.get("a", d.a)
+                kus = ((d.L - a) / v["cf"] - a / v["cr"]) / d.L
+                lo, hi = self.priors["understeer_gradient"][:2]
+                if not lo <= kus <= hi:
+                    bad.append(
+                        f"understeer_gradient = {kus:.4g} rad/(m/s^2) outside the prior "
+                        f"[{lo:g}, {hi:g}]"
+                    )
         return bad
+
+    def _prior_bad_keys(self, bad: list[str]) -> set[str]:
+        return {b.split(" = ", 1)[0] for b in bad}
 
     def plausible(self, fit: ChannelFit, ti: int) -> tuple[bool, str]:
         bad = self.outside_priors(fit, [0, ti])
+        # a prior the BASELINE model already violates does not decide a candidate (it is
+        # reported in ``plausibility``); it decides when an effect drives the model out
+        base_bad = getattr(self, "_base_prior_bad", set())
+        bad = [b for b in bad if self._prior_bad_keys([b]) - base_bad]
         t = fit.terms[ti]
         if t.effect == "road_bank" and t.primary is None:
             p = joint_wald_p(fit, ti)
@@ -1211,7 +1236,8 @@ class VehicleSession:
     def notes(self, result: LoopResult) -> list[str]:
         d = self.data
         rate = (
-            f"identified at the data's rate {d.fs:g} Hz, inputs held as sampled (ZOH)"
+            f"identified at the data's rate {d.fs:g} Hz; inputs {self.problem.hold} between "
+            "samples (a log samples continuous signals)"
             if d.q == 1
             else f"decimated {d.fs0:g} -> {d.fs:g} Hz (zero-phase 8th-order Butterworth); the "
             "model is simulated at the data's rate and its outputs filtered the same way"
