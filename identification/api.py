@@ -10,7 +10,7 @@ import contextlib
 import json
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,6 +19,7 @@ from aerohandling.core.files import OutputDirError, atomic_write_text, check_wri
 from aerohandling.core.progress import progress_bar
 from aerohandling.measurements.bundle import Bundle, BundleError, check_identifiable, load_bundle
 
+from . import priors as _priors
 from ._blas import single_threaded_blas
 from .core import DBIC_MAX, LoopResult
 from .models import MODELS
@@ -59,7 +60,7 @@ def identify(
     max_steps: int = 8,
     verbose: Callable[[str], None] | None = None,
     progress: bool = False,
-    priors: dict[str, tuple[float, float]] | None = None,
+    priors: Mapping[str, tuple | None] | None = None,
 ) -> Identification:
     """Fit ``model`` to the bundle ``data`` (a path or a loaded :class:`Bundle`), trace its
     residual to missing effects, return the result (see docs/identification.md).
@@ -67,14 +68,15 @@ def identify(
     ``progress``: a bar on stderr (:func:`aerohandling.core.progress.progress_bar`) over the
     stages, the loop's current round and candidate beside it.
 
-    ``priors``: overrides of the stated priors of the model family (vehicle tests:
-    :data:`~.vehicle.PRIORS`, name -> (lower, upper)); a family without priors refuses them.
-
     Raises :class:`BundleError` on a bad bundle (degenerate data too: a signal the model
     needs that is constant over all runs, see
     :func:`~aerohandling.measurements.bundle.check_identifiable`) and ``ValueError`` on an
     unknown model, a negative ``max_steps`` or a model that does not fit the bundle's kind,
-    all before any fit."""
+    all before any fit.
+
+    ``priors``: overrides of the stated size priors, ``{"effect.param": (lo, hi[, scale])}``
+    or ``None`` to drop one (:mod:`.priors` lists the defaults); a bad key or value is a
+    ValueError."""
     with progress_bar(len(STAGES) - 1, "identify", "stage", progress) as bar:
         return _identify(data, model, max_steps, verbose, bar, priors)
 
@@ -85,9 +87,10 @@ def _identify(
     max_steps: int,
     verbose: Callable[[str], None] | None,
     bar: Any,
-    priors: dict | None = None,
+    prior_overrides: Mapping[str, tuple | None] | None = None,
 ) -> Identification:
     _check_max_steps(max_steps)
+    _priors.resolve(prior_overrides)  # a bad prior is refused before anything is read
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}: allowed {', '.join(MODELS)}")
     spec = MODELS[model]
@@ -111,12 +114,8 @@ def _identify(
         if verbose:
             verbose(msg)
 
-    with single_threaded_blas():
+    with single_threaded_blas(), _priors.using(prior_overrides):
         session = spec.build(bundle, model)
-        if priors:
-            if not hasattr(session, "set_priors"):
-                raise ValueError(f"model {model!r} has no stated priors to override")
-            session.set_priors(priors)
         result = session.run_loop(max_steps, _log)
         bar.update()
         bar.set_postfix_str(STAGES[2])
@@ -149,9 +148,9 @@ def _write_outputs(ident: Identification, out_dir: str | Path, bar: Any) -> tupl
     pj, ph = out / "identification.json", out / "report.html"
     files = [(pj, ident.json_text), (ph, html)]
     export = getattr(ident.session, "export_yaml", None)
-    text = export(ident.result) if export is not None else None
-    if text is not None:  # vehicle tests: the identified vehicle as a vehicle file
-        files.append((out / "identified_vehicle.yaml", text))
+    yaml_text = export(ident.result) if export is not None else None
+    if yaml_text is not None:  # vehicle tests: the identified vehicle as a vehicle file
+        files.append((out / "identified_vehicle.yaml", yaml_text))
     # both are staged (each atomically) and only then renamed over the old pair: a full disk
     # while writing the second must not leave a new JSON beside an old (or no) report
     staged: list[tuple[Path, Path]] = []
@@ -175,7 +174,7 @@ def _write_outputs(ident: Identification, out_dir: str | Path, bar: Any) -> tupl
         ) from None
     for tmp, final in staged:
         os.replace(tmp, final)
-    if export is not None and text is None:  # no valid vehicle: no stale file beside the JSON
+    if export is not None and yaml_text is None:  # not a valid vehicle: no stale file beside
         with contextlib.suppress(OSError):
             (out / "identified_vehicle.yaml").unlink()
     return pj, ph
@@ -189,6 +188,7 @@ def run_identify(
     max_steps: int = 8,
     verbose: Callable[[str], None] | None = None,
     progress: bool = False,
+    priors: Mapping[str, tuple | None] | None = None,
 ) -> Identification:
     """:func:`identify` then :func:`write_outputs`, with one progress bar over all
     :data:`STAGES` (``progress``); a refused input writes nothing (the bundle is validated and
@@ -199,7 +199,7 @@ def run_identify(
     _check_max_steps(max_steps)
     out = check_writable_dir(out_dir, "--out")
     with progress_bar(len(STAGES), "identify", "stage", progress) as bar:
-        ident = _identify(data, model, max_steps, verbose, bar)
+        ident = _identify(data, model, max_steps, verbose, bar, priors)
         _write_outputs(ident, out, bar)
         bar.update()
     return ident

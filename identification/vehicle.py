@@ -54,6 +54,7 @@ from scipy import signal
 
 from aerohandling.measurements.bundle import Bundle, BundleError
 
+from . import priors as _priors
 from .core import (
     ALPHA,
     DBIC_MAX,
@@ -382,6 +383,7 @@ class VehicleProblem(ChannelProblem):
         self.fs = data.fs
         self.priors = dict(PRIORS)
         self.priors.update(priors or {})
+        self.priors.setdefault("understeer_gradient", PRIORS["understeer_gradient"])
         #: declared parameters refitted free (the contradiction check)
         self.free = tuple(free)
         self.segs = [(k, ch) for k in range(len(data.runs)) for ch in self.outputs]
@@ -999,6 +1001,35 @@ class VehicleProblem(ChannelProblem):
         return True, ""
 
 
+PRIOR_PREFIX = "vehicle."  # the vehicle family's keys in the shared table (.priors)
+for _k, (_lo, _hi, _why) in PRIORS.items():
+    _priors.register(
+        PRIOR_PREFIX + _k, _priors.Prior(_lo, _hi, max((_hi - _lo) / 2, 1e-12), "", _why)
+    )
+
+
+def active_priors() -> dict[str, tuple[float, float, str]]:
+    """The vehicle priors of the active table (``identify(..., priors=...)`` overrides them
+    under ``"vehicle.<key>"``, e.g. ``"vehicle.tire_relaxation.sigma_m": (0.0, 0.5)``; None
+    drops one); an unknown ``vehicle.`` key is a ValueError naming the allowed ones."""
+    table = _priors.active()
+    out = {}
+    for key, pr in table.items():
+        if not key.startswith(PRIOR_PREFIX):
+            continue
+        k = key[len(PRIOR_PREFIX) :]
+        if k not in PRIORS:
+            raise ValueError(
+                f"priors: unknown prior {key!r}: allowed "
+                + ", ".join(PRIOR_PREFIX + n for n in PRIORS)
+            )
+        out[k] = (pr.lo, pr.hi, pr.why)
+    for k in PRIORS:  # dropped (None) by the caller: no prior
+        if PRIOR_PREFIX + k not in table:
+            out[k] = (-math.inf, math.inf, "dropped by the caller")
+    return out
+
+
 def _bins(x: np.ndarray, e: np.ndarray, nb: int = 4) -> dict:
     """Residual rms in |ay| quartile bins (the saturation diagnostic's figure)."""
     edges = np.quantile(x, np.linspace(0, 1, nb + 1))
@@ -1020,6 +1051,7 @@ class VehicleSession:
     def __init__(self, bundle: Bundle, model: str, priors: Mapping | None = None):
         if model != "single_track":
             raise ValueError(f"vehicle tests are identified with 'single_track', not {model!r}")
+        priors = {**active_priors(), **(priors or {})}
         self.bundle = bundle
         self.model = model
         self.data = VehicleData(bundle)

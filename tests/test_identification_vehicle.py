@@ -155,7 +155,9 @@ def test_imu_misalignment_roll_rate_into_yaw():
 def test_prior_decides_and_is_reported():
     """Item 7: no hard caps, stated priors; narrowing one makes it decide, and it says so."""
     syn = vehicle_log(3, declared=DECL, params=with_params(relaxation_length=1.2))
-    ident = identify(syn.bundle, "single_track", priors={"tire_relaxation.sigma_m": (0.0, 0.5)})
+    ident = identify(
+        syn.bundle, "single_track", priors={"vehicle.tire_relaxation.sigma_m": (0.0, 0.5)}
+    )
     rep = ident.report
     assert ("tire_relaxation", "r", "") not in _steps(rep)
     a = next(a for a in rep["candidates"] if a["effect"] == "tire_relaxation")
@@ -163,7 +165,7 @@ def test_prior_decides_and_is_reported():
     assert any("prior decided" in n for n in rep["notes"])
     assert rep["priors"]["tire_relaxation.sigma_m"]["range"] == [0.0, 0.5]
     with pytest.raises(ValueError, match="unknown prior"):
-        identify(syn.bundle, "single_track", priors={"nonsense": (0, 1)})
+        identify(syn.bundle, "single_track", priors={"vehicle.nonsense.x": (0, 1)})
 
 
 def test_identified_vehicle_yaml_written_loads_and_drives(tmp_path):
