@@ -355,10 +355,10 @@ def summary_text(doc: dict) -> str:
     for u in f["not_identifiable"]:
         lines.append(f"  not identifiable: {u['effect']} on {u['channel']}: {u['reason']}")
     val = doc.get("validation")
-    if val:
+    if val and val.get("stages"):
         fmt = lambda d: ", ".join(f"{k} {v:.3f}" for k, v in d.items())  # noqa: E731
-        lines.append(f"  held-out free-run NRMSE: baseline {fmt(val['baseline'])}; final "
-                     f"{fmt(val['final'])}")  # fmt: skip
+        lines.append(f"  held-out NRMSE: baseline {fmt(val['stages'][0]['validation'])}; "
+                     f"final {fmt(val['final']['validation'])}")  # fmt: skip
     for c in doc.get("contradictions", []):
         lines.append(
             f"  CONTRADICTION {c['parameter']}: declared {c['declared']:.4g}, the data say "
@@ -470,18 +470,25 @@ def render_html(session: Session, result: LoopResult, doc: dict) -> str:
                 [[u["effect"], u["channel"], u["reason"]] for u in f["not_identifiable"]],
             ),
         )
-    if doc.get("validation"):
-        val = doc["validation"]
-        vrows = [["baseline"] + [val["baseline"][k] for k in val["baseline"]]]
-        vrows += [
-            [f"step {i + 1}"] + [v[k] for k in val["baseline"]] for i, v in enumerate(val["steps"])
+    val = doc.get("validation")
+    if val and val.get("stages"):
+        keys = list(val["final"]["validation"])
+        vrows = [
+            [row["stage"]]
+            + [row["estimation"].get(k) for k in keys]
+            + [row["validation"].get(k) for k in keys]
+            for row in val["stages"] + [{"stage": "final", **val["final"]}]
         ]
-        vrows += [["final"] + [val["final"][k] for k in val["baseline"]]]
         page.section(
-            "Held-out free-run error",
-            Text(val["definition"], "note"),
-            table(["model"] + [f"{k} validation NRMSE [-]" for k in val["baseline"]], vrows),
-        )  # fmt: skip
+            "Estimation and held-out error",
+            Text(f"Held out: {val.get('held_out', '')}. {val.get('measure', '')}.", "note"),
+            table(
+                ["model"]
+                + [f"{k} estimation NRMSE [-]" for k in keys]
+                + [f"{k} held-out NRMSE [-]" for k in keys],
+                vrows,
+            ),
+        )
     if doc.get("contradictions"):
         page.section(
             "Declared parameters contradicted by the data",

@@ -1196,12 +1196,24 @@ class VehicleSession:
         if t.effect == "imu_misalignment":
             e = vals["e"]
             lo, hi = cis["e"]
+
+            def tilt(x):
+                return math.asin(max(-1.0, min(1.0, x)))
+
             return (
-                {"e": e, "angle_deg": math.degrees(math.asin(max(-1, min(1, e))))},
+                {"e": e, "tilt_rad": tilt(e), "angle_deg": math.degrees(tilt(e))},
                 {
                     "e": [lo, hi],
-                    "angle_deg": [math.degrees(math.asin(max(-1, min(1, x)))) for x in (lo, hi)],
+                    "tilt_rad": [tilt(lo), tilt(hi)],
+                    "angle_deg": [math.degrees(tilt(lo)), math.degrees(tilt(hi))],
                 },
+            )
+        if t.effect == "speed_dependent_understeer":
+            s_, (lo, hi) = vals["cf_speed_slope"], cis["cf_speed_slope"]
+            # also as the relative LOSS of c_f per m/s (the benchmark generator's sign)
+            return (
+                {"cf_speed_slope": s_, "cf_slope_per_mps": -s_},
+                {"cf_speed_slope": [lo, hi], "cf_slope_per_mps": [-hi, -lo]},
             )
         return vals, cis
 
@@ -1308,12 +1320,20 @@ class VehicleSession:
         pr = self.problem
         ch = pr.channel
         base, fin = result.base[ch], result.final[ch]
+
+        def pair(f: ChannelFit) -> dict:
+            v = pr.validation_by_output(f)
+            v[ch] = float(np.mean(list(v.values())))
+            return {"estimation": self.nrmse({ch: f}), "validation": v}
+
+        # the structure of the forced-oscillation and loads families (forced.validation_section)
         val = {
-            "definition": f"free-run NRMSE on the last {HOLDOUT:.0%} of every run (held "
-            "out); joint value = mean over the outputs",
-            "baseline": pr.validation_by_output(base),
-            "final": pr.validation_by_output(fin),
-            "steps": [pr.validation_by_output(s.fit_after) for s in result.steps],
+            "held_out": f"the last {HOLDOUT:.0%} of every run (time tail), never fitted",
+            "measure": "free-run (simulation) NRMSE per output; the joint value "
+            f"'{ch}' is the mean over the outputs (the acceptance rule's number)",
+            "stages": [{"stage": "baseline", **pair(base)}]
+            + [{"stage": f"+{s.term.label}", **pair(s.fit_after)} for s in result.steps],
+            "final": pair(fin),
         }
         out = {"validation": val, "contradictions": contradictions(self, fin)}
         out["removed_by_backward_check"] = list(getattr(self, "removed", []))
@@ -1330,7 +1350,7 @@ class VehicleSession:
             out["sideslip"] = {
                 "nrmse_baseline": nrmse(y, pr.split(base.prediction)["beta"]),
                 "nrmse_final": nrmse(y, pr.split(fin.prediction)["beta"]),
-                "validation_nrmse_final": val["final"]["beta"],
+                "validation_nrmse_final": val["final"]["validation"]["beta"],
             }
         return out
 

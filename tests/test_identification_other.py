@@ -45,7 +45,8 @@ def test_comma2k19_joint_fit_reports_before_after(comma):
         assert s["validation_nrmse_after"] <= s["validation_nrmse_before"]
     for ch in ("r", "ay"):
         assert rep["final"]["nrmse"][ch] < rep["baseline"]["nrmse"][ch]
-        assert rep["validation"]["final"][ch] < rep["validation"]["baseline"][ch]
+        val = rep["validation"]
+        assert val["final"]["validation"][ch] < val["stages"][0]["validation"][ch]
     base = rep["baseline"]["parameters"]
     assert 10 < base["r.base/single_track.steering_ratio"] < 40
     prof = rep["profiles"]

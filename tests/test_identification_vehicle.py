@@ -109,13 +109,17 @@ def test_baseline_and_validation_errors_reported_per_output():
     _, ident = _run(sensor={"r_bias": 0.006})
     rep = ident.report
     val = rep["validation"]
-    assert set(val["baseline"]) == {"r", "ay"} and set(val["final"]) == {"r", "ay"}
-    assert len(val["steps"]) == len(rep["steps"])
-    # the bias is on r only: the baseline model's ay error is not the final model's
-    assert val["final"]["r"] < 0.5 * val["baseline"]["r"]
+    first, fin = val["stages"][0], val["final"]
+    assert first["stage"] == "baseline" and set(fin["validation"]) == {"r", "ay", "r+ay"}
+    assert set(fin["estimation"]) == {"r", "ay", "r+ay"}
+    assert len(val["stages"]) == len(rep["steps"]) + 1
+    # the baseline errors are the baseline model's on every output (not the final model's)
+    assert first["estimation"] == rep["baseline"]["nrmse"]
+    # the bias is on r only: r's held-out error falls, the baseline's stays reported
+    assert fin["validation"]["r"] < 0.5 * first["validation"]["r"]
     s = rep["steps"][0]
     assert set(s["nrmse_before"]) >= {"r", "ay"}
-    assert "held-out free-run NRMSE" in ident.summary()
+    assert "held-out NRMSE: baseline" in ident.summary()
 
 
 def test_declared_ratio_honoured():
