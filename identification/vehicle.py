@@ -1428,11 +1428,10 @@ def _interval(rows):
     }
 
 
-def simulate(delta, v, fs, cf, cr, a, b, k2, sigma=0.0, n_sub=None):
-    """(r, ay) of the linear single track for the road-wheel angle ``delta`` (rad), inputs
-    linear between samples. Kept for the old call signature only (benchmarks/
-    bench_single_track.py compares against it): the shared model underneath, ``n_sub``
-    ignored (the private RK4 kernel this name once was is gone)."""
-    p = PlantParams(a + b, a, k2, 1.0, cf, cr, sigma)
-    out = simulate_vehicle(p, np.asarray(delta, float), np.asarray(v, float), fs)
-    return out["r"], out["ay"]
+def simulate(delta, v, fs, cf, cr, a, b, k2, sigma=0.0, n_sub=4):
+    """The FORMER (pre-issue-#13) identification model, for the comparisons that measure
+    the shared model against it (:mod:`._former_single_track`); the identification itself
+    does not use it."""
+    from ._former_single_track import simulate as former
+
+    return former(delta, v, fs, cf, cr, a, b, k2, sigma, n_sub)

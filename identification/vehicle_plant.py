@@ -69,6 +69,7 @@ def simulate_vehicle(
     fs: float,
     bank: float = 0.0,
     hold: str = "linear",
+    substeps: int | None = None,
 ) -> dict[str, np.ndarray]:
     """``{"r", "ay", "beta", "delta"}`` at the sample instants for the steering-wheel angle
     ``delta_sw`` (rad) and speed ``v`` (m/s) sampled at ``fs``.
@@ -88,7 +89,7 @@ def simulate_vehicle(
     # 1e-6 accuracy; the identification needs ~1e-4 of the output rms and runs it thousands
     # of times)
     rate = (p.cf + p.cr) / vmin + (vmax / p.relaxation_length if p.relaxation_length else 0.0)
-    n_sub = max(1, int(np.ceil(rate / fs)))
+    n_sub = max(1, int(np.ceil(rate / fs))) if substeps is None else int(substeps)
     sp = st.SingleTrackParams(
         wheelbase=p.wheelbase,
         a=p.a,
