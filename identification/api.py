@@ -20,6 +20,7 @@ from aerohandling.core.progress import progress_bar
 from aerohandling.measurements.bundle import Bundle, BundleError, check_identifiable, load_bundle
 
 from . import priors as _priors
+from . import vehicle_priors as _vehicle_priors  # noqa: F401  (registers its priors)
 from ._blas import single_threaded_blas
 from .core import DBIC_MAX, LoopResult
 from .models import MODELS

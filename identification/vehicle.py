@@ -54,7 +54,6 @@ from scipy import signal
 
 from aerohandling.measurements.bundle import Bundle, BundleError
 
-from . import priors as _priors
 from .core import (
     ALPHA,
     DBIC_MAX,
@@ -82,6 +81,7 @@ from .stats import (
     wald_p,
 )
 from .vehicle_plant import G, PlantParams, simulate_vehicle
+from .vehicle_priors import PRIORS, active_priors
 
 DEG = 180.0 / math.pi
 FS_MAX = 100.0  # Hz: logs up to this rate are identified at their own rate
@@ -97,37 +97,6 @@ K2_FACTOR_DEFAULT = 1.0  # k^2 = Iz / m = factor x a b [est]: the usual "dynamic
 RATIO_INIT = 16.0  # initial steering ratio when none is declared [est]: passenger cars 12-20
 OUTPUTS = ("r", "ay", "beta")  # fitted outputs, when logged
 UNITS = {"r": "rad/s", "ay": "m/s^2", "beta": "rad"}  # docs/data_formats.md §1
-
-#: stated priors: parameter -> (lower, upper, why). A candidate outside is not accepted
-#: and the report says the prior decided. Overridable per call (``priors=``).
-PRIORS: dict[str, tuple[float, float, str]] = {
-    "cf": (5.0, 400.0, "axle cornering stiffness / mass, m/s^2/rad: cars, SUVs, trucks [est]"),
-    "cr": (5.0, 400.0, "axle cornering stiffness / mass, m/s^2/rad [est]"),
-    "steering_ratio": (5.0, 40.0, "steering-wheel / road-wheel angle (vehicle.params)"),
-    "understeer_gradient": (
-        0.0,
-        0.03,
-        "rad/(m/s^2): road cars understeer (K_us > 0; 0.03 = 17 deg/g, a truck) [est]",
-    ),
-    "time_delay.tau_s": (-1.0, 1.0, "CAN-IMU skew, s: logs misaligned beyond this [est]"),
-    "first_order_lag.tau_s": (0.0, 1.0, "sensor filter time constant, s [est]"),
-    "tire_relaxation.sigma_m": (0.0, 5.0, "relaxation length, m: ~0.3-1.5 for car tyres [est]"),
-    "tire_saturation.mu": (0.2, 2.0, "peak friction coefficient: ice to slicks [est]"),
-    "road_bank.bank_rad": (-0.15, 0.15, "road crossfall, rad: roads up to ~8 deg [est]"),
-    "steering_friction.play_rad": (0.0, 0.2, "on-centre play at the steering wheel, rad [est]"),
-    "speed_dependent_understeer.cf_speed_slope": (
-        -0.05,
-        0.05,
-        "relative change of c_f per m/s [est]",
-    ),
-    "sensor_bias/r.bias": (-0.2, 0.2, "yaw-rate bias, rad/s [est]"),
-    "sensor_bias/ay.bias": (-3.0, 3.0, "lateral-acceleration bias, m/s^2 [est]"),
-    "sensor_bias/delta_sw.bias": (-0.35, 0.35, "steering-angle offset, rad (20 deg) [est]"),
-    "imu_misalignment.e": (-0.5, 0.5, "roll/pitch rate leaking into the yaw gyro [est]"),
-    "coupling/ax.kappa": (-0.6, 0.6, "ax in ay: mount yaw misalignment up to ~30 deg [est]"),
-    "coloured_disturbance.ratio": (1.5, 40.0, "band peak over the background [est]"),
-    "steering_compliance.k_c": (0.0, 0.05, "road-wheel angle lost per N m, rad/(N m) [est]"),
-}
 
 #: effects that act on the vehicle (every output, through the simulation)
 VEHICLE_LEVEL = (
@@ -999,35 +968,6 @@ class VehicleProblem(ChannelProblem):
         if bad:
             return False, "prior decided: " + "; ".join(bad)
         return True, ""
-
-
-PRIOR_PREFIX = "vehicle."  # the vehicle family's keys in the shared table (.priors)
-for _k, (_lo, _hi, _why) in PRIORS.items():
-    _priors.register(
-        PRIOR_PREFIX + _k, _priors.Prior(_lo, _hi, max((_hi - _lo) / 2, 1e-12), "", _why)
-    )
-
-
-def active_priors() -> dict[str, tuple[float, float, str]]:
-    """The vehicle priors of the active table (``identify(..., priors=...)`` overrides them
-    under ``"vehicle.<key>"``, e.g. ``"vehicle.tire_relaxation.sigma_m": (0.0, 0.5)``; None
-    drops one); an unknown ``vehicle.`` key is a ValueError naming the allowed ones."""
-    table = _priors.active()
-    out = {}
-    for key, pr in table.items():
-        if not key.startswith(PRIOR_PREFIX):
-            continue
-        k = key[len(PRIOR_PREFIX) :]
-        if k not in PRIORS:
-            raise ValueError(
-                f"priors: unknown prior {key!r}: allowed "
-                + ", ".join(PRIOR_PREFIX + n for n in PRIORS)
-            )
-        out[k] = (pr.lo, pr.hi, pr.why)
-    for k in PRIORS:  # dropped (None) by the caller: no prior
-        if PRIOR_PREFIX + k not in table:
-            out[k] = (-math.inf, math.inf, "dropped by the caller")
-    return out
 
 
 def _bins(x: np.ndarray, e: np.ndarray, nb: int = 4) -> dict:

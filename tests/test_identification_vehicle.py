@@ -361,3 +361,19 @@ def test_two_runs_bank_per_run():
     s = next(s for s in rep["steps"] if s["effect"] == "road_bank")
     assert s["parameters"]["bank_rad_b"] == pytest.approx(0.04, abs=0.004)
     assert abs(s["parameters"]["bank_rad_a"]) < 0.004
+
+
+def test_vehicle_priors_in_the_table_before_the_vehicle_module_loads():
+    """The shared prior table that identify() resolves must hold the vehicle keys in a fresh
+    process, before the (lazily imported) vehicle module: api imports vehicle_priors."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import aerohandling.identification.api; "
+        "from aerohandling.identification import priors as p; "
+        "ok = 'vehicle.understeer_gradient' in p.active(); "
+        "lazy = 'aerohandling.identification.vehicle' not in sys.modules; "
+        "sys.exit(0 if ok and lazy else 1)"
+    )
+    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
