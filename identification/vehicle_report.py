@@ -29,9 +29,12 @@ def figures(session, result: LoopResult) -> list[Figure]:
         ax = axes[outs.index(c)][0]
         run = d.runs[k]
         first = k == 0
-        ax.plot(run.t, run.sig[c], color="0.5", lw=0.8, label="measured" if first else None)
-        ax.plot(run.t, pb[j], "r--", lw=0.9, label="single_track (free run)" if first else None)
-        ax.plot(run.t, pf[j], "b-", lw=0.9, label="final (free run)" if first else None)
+        sl = slice(None, None, max(1, run.t.size // 2000))  # <= ~2000 points a line
+        ax.plot(run.t[sl], run.sig[c][sl], color="0.5", lw=0.8, label="measured" if first else None)
+        ax.plot(
+            run.t[sl], pb[j][sl], "r--", lw=0.9, label="single_track (free run)" if first else None
+        )
+        ax.plot(run.t[sl], pf[j][sl], "b-", lw=0.9, label="final (free run)" if first else None)
         ax.axvline(run.t[run.n_est], color="k", ls=":", lw=0.8)
         ax.set_ylabel(f"{c} [{UNITS[c]}]")
         ax.set_xlabel("t [s]")
