@@ -20,6 +20,7 @@ from aerohandling.core.progress import progress_bar
 from aerohandling.measurements.bundle import Bundle, BundleError, check_identifiable, load_bundle
 
 from . import priors as _priors
+from . import vehicle_priors as _vehicle_priors  # noqa: F401  (registers its priors)
 from ._blas import single_threaded_blas
 from .core import DBIC_MAX, LoopResult
 from .models import MODELS
@@ -132,8 +133,9 @@ def _check_max_steps(max_steps: object) -> None:
 
 
 def write_outputs(ident: Identification, out_dir: str | Path) -> tuple[Path, Path]:
-    """Write ``identification.json`` and ``report.html`` into ``out_dir`` (created if
-    needed), each atomically (:func:`aerohandling.core.files.atomic_write_text`)."""
+    """Write ``identification.json`` and ``report.html`` (and for vehicle tests
+    ``identified_vehicle.yaml``) into ``out_dir`` (created if needed), each atomically
+    (:func:`aerohandling.core.files.atomic_write_text`)."""
     return _write_outputs(ident, out_dir, None)
 
 
@@ -145,12 +147,17 @@ def _write_outputs(ident: Identification, out_dir: str | Path, bar: Any) -> tupl
     out = Path(out_dir)
     created = not out.exists()
     pj, ph = out / "identification.json", out / "report.html"
+    files = [(pj, ident.json_text), (ph, html)]
+    export = getattr(ident.session, "export_yaml", None)
+    yaml_text = export(ident.result) if export is not None else None
+    if yaml_text is not None:  # vehicle tests: the identified vehicle as a vehicle file
+        files.append((out / "identified_vehicle.yaml", yaml_text))
     # both are staged (each atomically) and only then renamed over the old pair: a full disk
     # while writing the second must not leave a new JSON beside an old (or no) report
     staged: list[tuple[Path, Path]] = []
     try:
         out.mkdir(parents=True, exist_ok=True)
-        for final, text in ((pj, ident.json_text), (ph, html)):
+        for final, text in files:
             tmp = out / f".{final.name}.new"
             staged.append((tmp, final))
             atomic_write_text(tmp, text)
@@ -168,6 +175,9 @@ def _write_outputs(ident: Identification, out_dir: str | Path, bar: Any) -> tupl
         ) from None
     for tmp, final in staged:
         os.replace(tmp, final)
+    if export is not None and yaml_text is None:  # not a valid vehicle: no stale file beside
+        with contextlib.suppress(OSError):
+            (out / "identified_vehicle.yaml").unlink()
     return pj, ph
 
 
