@@ -599,7 +599,7 @@ def close_loop(
             cur, dg = fits[ch], diags[ch]
             if dg.white:
                 continue
-            best = None
+            passed: list[tuple] = []
             for term in p.candidates(cur, dg):
                 terms = cur.terms + (term,)
                 start = {(i, n): cur.theta[j] for j, (i, n) in enumerate(cur.names)}
@@ -629,9 +629,8 @@ def close_loop(
                     log(f"  round {rnd} {term.label}: dBIC {dbic:.1f} -> {why}")
                 if ok:
                     accepted_round[ch].append((term, dbic))
-                if ok and (best is None or dbic < best[1]):
-                    best = (cf, dbic, ti, vals, cis, v_before, v_after)
-            cache[ch] = best
+                    passed.append((cf, dbic, ti, vals, cis, v_before, v_after))
+            cache[ch] = _choose(passed)
         choice = None
         for ch, b in cache.items():
             if b is not None and (choice is None or b[1] < choice[1][1]):
@@ -653,6 +652,20 @@ def close_loop(
         del cache[ch]
         val_cur.pop(ch, None)
     return LoopResult(base, base_diag, fits, diags, steps, attempts)
+
+
+def _choose(passed: list[tuple]) -> tuple | None:
+    """The candidate of a round to apply: the lowest delta-BIC, except that among candidates
+    within ``AMBIGUOUS`` of it (a near tie: the estimation data do not tell them apart) the one
+    with the lowest held-out free-run error wins, where every tied candidate has one (the
+    held-out data are the only evidence left that separates them)."""
+    if not passed:
+        return None
+    best = min(passed, key=lambda c: c[1])
+    ties = [c for c in passed if c[1] - best[1] < AMBIGUOUS]
+    if len(ties) > 1 and all(c[6] is not None for c in ties):
+        return min(ties, key=lambda c: (c[6], c[1]))
+    return best
 
 
 def with_params(term: Term, **changes: Any) -> Term:

@@ -24,7 +24,7 @@ from aerohandling.core.report import (
 )
 
 from . import plausibility
-from .core import ALPHA, DBIC_MAX, Attempt, ChannelFit, Diagnosis, LoopResult, Step
+from .core import ALPHA, AMBIGUOUS, DBIC_MAX, Attempt, ChannelFit, Diagnosis, LoopResult, Step
 from .protocols import Session
 from .stats import pooled_acf
 
@@ -174,7 +174,13 @@ def outcome(result: LoopResult, a: Attempt) -> tuple[str, str]:
     acceptance rule's reason). A candidate that passed the rule is added only if it has the
     lowest delta-BIC of its channel's round and its channel's is the lowest of all channels;
     the others of that round are not added (the loop then re-diagnoses and tries again)."""
-    if any(s.term is a.term for s in result.steps):
+    step = next((s for s in result.steps if s.term is a.term), None)
+    if step is not None:
+        if any(d < step.delta_bic for _, _, d in step.alternatives):
+            return "added", (
+                "passed the acceptance rule; a near tie (delta-BIC within "
+                f"{AMBIGUOUS:g}) decided by the lowest held-out free-run NRMSE"
+            )
         return "added", "passed the acceptance rule with the lowest delta-BIC of its round"
     if not a.accepted:
         return "rejected", a.reason
@@ -182,6 +188,13 @@ def outcome(result: LoopResult, a: Attempt) -> tuple[str, str]:
     won = next((s for s in result.steps if any(s.term is b.term for b in rivals)), None)
     if won is not None:
         w = _label(won.term.effect, won.term.channel, won.term.target)
+        if a.delta_bic < won.delta_bic:
+            return "not added", (
+                f"passed the acceptance rule and fitted better (delta-BIC {a.delta_bic:.4g} "
+                f"against {won.delta_bic:.4g}), but within the near-tie margin {w} predicted "
+                f"the held-out data better (NRMSE {won.validation_after:.4g} against "
+                f"{a.validation_after:.4g}) and was added instead"
+            )
         return "not added", (
             f"passed the acceptance rule, but {w} fitted better (delta-BIC "
             f"{won.delta_bic:.4g} against {a.delta_bic:.4g}) and was added instead"

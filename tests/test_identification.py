@@ -343,3 +343,17 @@ def test_unexplained_structure_reported_with_frequency():
         assert abs(found[0]["parameters"]["f_hz"] - 17.3) < 0.1
     else:
         assert any(u["frequency_hz"] for u in rep["final"]["unexplained"])
+
+
+def test_near_tie_is_decided_by_the_held_out_error():
+    """Within the near-tie margin the candidate with the lower held-out free-run NRMSE is
+    applied; outside it, or where a tied candidate has no held-out error, the lowest dBIC."""
+    from aerohandling.identification.core import AMBIGUOUS, _choose
+
+    a = ("a", -100.0, 1, {}, {}, 0.50, 0.40)  # best dBIC, worse on held-out data
+    b = ("b", -100.0 + AMBIGUOUS / 2, 1, {}, {}, 0.50, 0.35)
+    c = ("c", -100.0 + 2 * AMBIGUOUS, 1, {}, {}, 0.50, 0.10)  # not a tie
+    assert _choose([a, b, c])[0] == "b"
+    assert _choose([a, c])[0] == "a"
+    assert _choose([a, ("b", b[1], 1, {}, {}, None, None)])[0] == "a"
+    assert _choose([]) is None
