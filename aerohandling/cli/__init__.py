@@ -12,6 +12,7 @@ import argparse
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 from aerohandling import __version__
 from aerohandling.core.argtypes import int_at_least, key_value, positive
@@ -92,9 +93,10 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         args.data, args.model, args.out, max_steps=args.max_steps, progress=not args.no_progress
     )
     print(ident.summary())
-    print(
-        f"wrote {args.out}/identification.json and {args.out}/report.html ({_elapsed(args):.1f} s)"
-    )
+    wrote = [f"{args.out}/identification.json", f"{args.out}/report.html"]
+    if (Path(args.out) / "identified_vehicle.yaml").is_file():
+        wrote.append(f"{args.out}/identified_vehicle.yaml (a vehicle file: env option vehicle=PATH)")
+    print(f"wrote {', '.join(wrote[:-1])} and {wrote[-1]} ({_elapsed(args):.1f} s)")
     return 0
 
 
