@@ -117,3 +117,19 @@ def test_aero_reference_point_is_mid_wheelbase_forward_positive():
     assert "(a - b)/2" in vp.aero.ref_point_x.source and "(a+b)/2 - a" not in (
         vp.aero.ref_point_x.source
     )
+
+
+def test_assumed_fields_are_marked_estimates_not_identified():
+    """A geometry the identification assumed (a sidecar without vehicle.a_m) is written as an
+    estimate with the reason, not as identified; an unknown field name is refused."""
+    p = SingleTrackParams(2.6, 1.1, 1.6, 15.0, 60.0, 90.0)
+    doc = yaml.safe_load(vehicle_yaml(p, mass=1500.0, name="x", source="d.csv",
+                                      estimated={"a": "default a/L = 0.42"}))  # fmt: skip
+    for sec in ("chassis", "ride"):
+        q = doc[sec]["cg_to_front_axle"]
+        assert q["estimate"] is True and "default a/L = 0.42" in q["note"]
+        assert "source" not in q
+    assert doc["steering"]["ratio"]["source"].startswith("identified from d.csv")
+    assert doc["chassis"]["yaw_inertia"]["source"].startswith("identified from d.csv")
+    with pytest.raises(ValueError, match="unknown field.*'mass'"):
+        vehicle_yaml(p, mass=None, name="x", source="d.csv", estimated={"mass": "?"})

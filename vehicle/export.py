@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -62,8 +63,14 @@ def vehicle_yaml(
     name: str,
     source: str,
     date: str | None = None,
+    estimated: Mapping[str, str] | None = None,
 ) -> str:
     """A complete vehicle YAML document of the identified single track ``p``.
+
+    ``estimated``: fields of ``p`` the identification assumed rather than found (``"a"``,
+    ``"k2"``, ``"steering_ratio"``, ``"relaxation_length"``), each with why (e.g. ``{"a":
+    "default a/L = 0.42"}``): written with ``estimate: true`` and that note instead of the
+    "identified from" source.
 
     ``mass`` (kg): the declared mass (the bundle sidecar's ``vehicle.mass_kg``) or None: the
     template's, marked an estimate. ``source``: the data the parameters come from (a file
@@ -110,17 +117,29 @@ def vehicle_yaml(
             "stiffnesses and inertia are per unit mass times this mass"
         )
 
-    def put(sec: str, key: str, value: float, unit: str, src: str = ident) -> None:
-        doc[sec][key] = {"value": float(value), "unit": unit, "source": src}
+    assumed = dict(estimated or {})
+    unknown = sorted(set(assumed) - {"a", "k2", "steering_ratio", "relaxation_length"})
+    if unknown:
+        raise ValueError(
+            f"estimated: unknown field(s) {unknown}; allowed a, k2, steering_ratio, "
+            "relaxation_length"
+        )
 
-    put("steering", "ratio", p.steering_ratio, "rad/rad")
+    def put(sec: str, key: str, value: float, unit: str, field: str = "") -> None:
+        if field in assumed:
+            note = f"assumed, not identified: {assumed[field]}"
+            doc[sec][key] = {"value": float(value), "unit": unit, "estimate": True, "note": note}
+        else:
+            doc[sec][key] = {"value": float(value), "unit": unit, "source": ident}
+
+    put("steering", "ratio", p.steering_ratio, "rad/rad", "steering_ratio")
     put("tyres", "cornering_stiffness_front", p.cf * m, "N/rad")
     put("tyres", "cornering_stiffness_rear", p.cr * m, "N/rad")
-    put("chassis", "cg_to_front_axle", p.a, "m")
-    put("chassis", "cg_to_rear_axle", p.b, "m")
-    put("ride", "cg_to_front_axle", p.a, "m")  # the ride model's geometry is the chassis's
-    put("ride", "cg_to_rear_axle", p.b, "m")
-    put("chassis", "yaw_inertia", p.k2 * m, "kg m^2")
+    put("chassis", "cg_to_front_axle", p.a, "m", "a")
+    put("chassis", "cg_to_rear_axle", p.b, "m", "a")
+    put("ride", "cg_to_front_axle", p.a, "m", "a")  # the ride model's geometry is the chassis's
+    put("ride", "cg_to_rear_axle", p.b, "m", "a")
+    put("chassis", "yaw_inertia", p.k2 * m, "kg m^2", "k2")
     doc["aero"]["ref_point_x"] = {
         # reference point minus CG, forward + (params.AeroBody): the front axle is at +a,
         # the rear at -b, so mid-wheelbase is at (a - b)/2 = a - L/2
@@ -128,7 +147,7 @@ def vehicle_yaml(
         "source": "derived: mid-wheelbase (a - b)/2 = a - L/2 of the identified geometry",
     }  # fmt: skip
     if p.relaxation_length > 0:
-        put("tyres", "relaxation_length", p.relaxation_length, "m")
+        put("tyres", "relaxation_length", p.relaxation_length, "m", "relaxation_length")
     header = [
         f"# Vehicle {name}: single track {ident}; other fields from template {tname}.",
         "# SI units, angles in rad, ISO 8855 axes (x forward, y left, z up).",

@@ -95,7 +95,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     print(ident.summary())
     wrote = [f"{args.out}/identification.json", f"{args.out}/report.html"]
     if (Path(args.out) / "identified_vehicle.yaml").is_file():
-        wrote.append(f"{args.out}/identified_vehicle.yaml (a vehicle file: env option vehicle=PATH)")
+        wrote.append(f"{args.out}/identified_vehicle.yaml (a vehicle file: env vehicle=PATH)")
     print(f"wrote {', '.join(wrote[:-1])} and {wrote[-1]} ({_elapsed(args):.1f} s)")
     return 0
 
