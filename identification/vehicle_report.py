@@ -44,8 +44,10 @@ def figures(session, result: LoopResult) -> list[Figure]:
             "Free-run fits (held-out tail right of the dotted line)",
             figure(
                 fig,
-                "Measured and free-run simulated outputs against time in s; the last "
-                "30 % of every run (right of the dotted line) was not fitted",
+                "Measured and free-run simulated "
+                + ", ".join(f"{c} in {UNITS[c]}" for c in outs)
+                + " against time in s; the last 30 % of every run (right of the dotted line) "
+                "was not fitted",
             ),
         )
     )
