@@ -94,6 +94,9 @@ HOLDOUT = 0.3  # fraction of every run (its tail) held out for the free-run vali
 P_CAP = 16  # AR order cap of the noise model [est]: a smooth spectrum at 50-100 Hz
 FRONT_SHARE_DEFAULT = 0.42  # a / L [est]: mid-size SUV/crossover, ~58 % of the weight in front
 K2_FACTOR_DEFAULT = 1.0  # k^2 = Iz / m = factor x a b [est]: the usual "dynamic index" of 1
+#: undeclared yaw inertia: k^2 / (a b) fitted (bounded by PRIORS["k2_ratio"]), not held at
+#: K2_FACTOR_DEFAULT
+FREE_K2 = True
 RATIO_INIT = 16.0  # initial steering ratio when none is declared [est]: passenger cars 12-20
 OUTPUTS = ("r", "ay", "beta")  # fitted outputs, when logged
 UNITS = {"r": "rad/s", "ay": "m/s^2", "beta": "rad"}  # docs/data_formats.md §1
@@ -385,11 +388,30 @@ class VehicleProblem(ChannelProblem):
         ]
         if "k2_m2" in self.free:
             ps.append(_p("k2", d.k2, 0.2 * d.k2, 5.0 * d.k2, (d.k2,), "m^2"))
+        elif "k2_m2" not in d.declared and FREE_K2:
+            # undeclared yaw inertia: k^2 / (a b) is a free base parameter bounded by its
+            # stated prior (a fixed default 20 % off the truth is absorbed by spurious
+            # effects: a delay and a relaxation on the independent nulls)
+            lo, hi = self.priors["k2_ratio"][:2]
+            lo, hi = max(lo, 0.2), min(hi, 5.0)
+            ps.append(_p("k2_ratio", K2_FACTOR_DEFAULT, lo, hi, (K2_FACTOR_DEFAULT,), ""))
         if "a_m" in self.free:
             ps.append(_p("a", d.a, 0.2 * d.L, 0.8 * d.L, (d.a,), "m"))
         return (Term("base", "r", "single_track", tuple(ps), primary=None),)
 
     # -- prediction ------------------------------------------------------------------------
+    def _k2(self, g: dict) -> float:
+        """k^2 from the base values: declared, free in m^2 (the contradiction check) or as
+        the free ratio k^2 / (a b) (undeclared)."""
+        d = self.data
+        if ("base", "single_track", "k2") in g:
+            return g[("base", "single_track", "k2")]
+        kr = g.get(("base", "single_track", "k2_ratio"))
+        if kr is None:
+            return d.k2
+        a = g.get(("base", "single_track", "a"), d.a)
+        return kr * a * (d.L - a)
+
     def plant(self, terms, nl) -> tuple[PlantParams, dict]:
         """The plant parameters and the input modifiers (skew, offset, compliance, bank)."""
         d = self.data
@@ -402,7 +424,7 @@ class VehicleProblem(ChannelProblem):
         p = PlantParams(
             wheelbase=d.L,
             a=g.get(("base", "single_track", "a"), d.a),
-            k2=g.get(("base", "single_track", "k2"), d.k2),
+            k2=self._k2(g),
             steering_ratio=ratio,
             cf=g[("base", "single_track", "cf")],
             cr=g[("base", "single_track", "cr")],
@@ -1102,6 +1124,13 @@ class VehicleSession:
                 if n in vals:
                     out[n] = vals[n]
                     ci[n] = cis[n]
+            if "k2_ratio" in vals:
+                # the free dynamic index (undeclared yaw inertia) and the k^2 it implies
+                ab = a * b
+                out["k2_ratio"] = vals["k2_ratio"]
+                ci["k2_ratio"] = cis["k2_ratio"]
+                out["k2_m2"] = vals["k2_ratio"] * ab
+                ci["k2_m2"] = [x * ab for x in cis["k2_ratio"]]
             return out, ci
         if t.effect == "sensor_bias" and t.target == "delta_sw":
             return {"bias_rad": vals["bias"]}, {"bias_rad": cis["bias"]}

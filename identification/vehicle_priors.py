@@ -19,6 +19,17 @@ PRIORS: dict[str, tuple[float, float, str]] = {
     "cf": (5.0, 400.0, "axle cornering stiffness / mass, m/s^2/rad: cars, SUVs, trucks [est]"),
     "cr": (5.0, 400.0, "axle cornering stiffness / mass, m/s^2/rad [est]"),
     "steering_ratio": (5.0, 40.0, "steering-wheel / road-wheel angle (vehicle.params)"),
+    "k2_ratio": (
+        0.6,
+        1.4,
+        "yaw dynamic index k^2 / (a b) (k^2 = Iz / m), free when the sidecar declares no yaw "
+        "inertia: road cars ~0.8-1.1 (domain notes), widened for vans and sports cars [est]",
+    ),
+    "a_share": (
+        0.35,
+        0.6,
+        "front axle distance / wheelbase a / L: rear-heavy sports cars to front-heavy vans [est]",
+    ),
     "understeer_gradient": (
         0.0,
         0.03,
