@@ -97,6 +97,8 @@ K2_FACTOR_DEFAULT = 1.0  # k^2 = Iz / m = factor x a b [est]: the usual "dynamic
 #: undeclared yaw inertia: k^2 / (a b) fitted (bounded by PRIORS["k2_ratio"]), not held at
 #: K2_FACTOR_DEFAULT
 FREE_K2 = True
+#: undeclared a: fitted within PRIORS["a_share"] x L, not held at FRONT_SHARE_DEFAULT x L
+FREE_A = True
 RATIO_INIT = 16.0  # initial steering ratio when none is declared [est]: passenger cars 12-20
 OUTPUTS = ("r", "ay", "beta")  # fitted outputs, when logged
 UNITS = {"r": "rad/s", "ay": "m/s^2", "beta": "rad"}  # docs/data_formats.md §1
@@ -173,13 +175,21 @@ class VehicleData:
         else:
             self.k2 = K2_FACTOR_DEFAULT * self.a * self.b
         self.mass = float(m) if _num(m) and m > 0 else None
+        #: undeclared geometry the log does not identify (VehicleSession._screen_geometry):
+        #: held at its default instead of fitted
+        self.held_geometry: set[str] = set()
         ratio = veh.get("steering_ratio")
         self.ratio = float(ratio) if _num(ratio) and ratio > 0 else None
         if self.ratio is not None:
             self.declared["steering_ratio"] = self.ratio
+        #: undeclared geometry: the start values of the fitted a and k^2 / (a b) (FREE_A,
+        #: FREE_K2: the estimates replace them; with a flag off the default is held)
         self.defaults_used = [
             n
-            for n, key in (("a/L = 0.42", "a_m"), ("k^2 = a b", "k2_m2"))
+            for n, key in (
+                ("a/L = 0.42" + (" (start; a fitted)" if FREE_A else ""), "a_m"),
+                ("k^2 = a b" + (" (start; k^2/(a b) fitted)" if FREE_K2 else ""), "k2_m2"),
+            )
             if key not in self.declared
         ]
         fs = bundle.sample_rate_hz
@@ -388,7 +398,7 @@ class VehicleProblem(ChannelProblem):
         ]
         if "k2_m2" in self.free:
             ps.append(_p("k2", d.k2, 0.2 * d.k2, 5.0 * d.k2, (d.k2,), "m^2"))
-        elif "k2_m2" not in d.declared and FREE_K2:
+        elif "k2_m2" not in d.declared and FREE_K2 and "k2_ratio" not in d.held_geometry:
             # undeclared yaw inertia: k^2 / (a b) is a free base parameter bounded by its
             # stated prior (a fixed default 20 % off the truth is absorbed by spurious
             # effects: a delay and a relaxation on the independent nulls)
@@ -397,6 +407,12 @@ class VehicleProblem(ChannelProblem):
             ps.append(_p("k2_ratio", K2_FACTOR_DEFAULT, lo, hi, (K2_FACTOR_DEFAULT,), ""))
         if "a_m" in self.free:
             ps.append(_p("a", d.a, 0.2 * d.L, 0.8 * d.L, (d.a,), "m"))
+        elif "a_m" not in d.declared and FREE_A and "a" not in d.held_geometry:
+            # undeclared CG position: a free, bounded by the stated prior on a / L
+            # (identifiable from r and ay on a clean log: +-5 % at 95 %, the truth covered)
+            lo, hi = self.priors["a_share"][:2]
+            lo, hi = max(lo, 0.05), min(hi, 0.95)
+            ps.append(_p("a", d.a, lo * d.L, hi * d.L, (d.a,), "m"))
         return (Term("base", "r", "single_track", tuple(ps), primary=None),)
 
     # -- prediction ------------------------------------------------------------------------
@@ -1037,8 +1053,34 @@ class VehicleSession:
         lowers the BIC by more than 10 AND the held-out free-run error is not worse with
         it (the acceptance rule, applied to the final model). A greedy forward step taken
         while the model lacked a later effect (a delay standing in for saturation) goes."""
+        self._screen_geometry()
         res = close_loop([self.problem], max_steps=max_steps, log=log)
         return self._prune(res, log)
+
+    def _screen_geometry(self) -> None:
+        """Undeclared geometry (k^2 / (a b), a) is fitted only where the log identifies it:
+        the base model is fitted once with it free and a parameter whose 95 % interval is
+        wider than its prior range (the data do not narrow the prior: the comma2k19 segment,
+        k^2 / (a b) in [0.00, 1.20]) is held at its default for the whole loop. The report's
+        notes say which (``geometry_screen`` in the static section)."""
+        pr, d = self.problem, self.data
+        self.geometry_screen: dict[str, dict] = {}
+        base = pr.base_terms()
+        geo = [q for q in base[0].params if q.name in ("k2_ratio", "a") and not q.linear]
+        if not geo or any(q.name == "a" for q in geo) and "a_m" in pr.free:
+            return
+        f = fit_channel(pr, base, noise=pr._noise)
+        for q in geo:
+            lo, hi = f.ci95(0, q.name)
+            ok = bool(np.isfinite(lo) and np.isfinite(hi) and hi - lo < q.upper - q.lower)
+            self.geometry_screen[q.name] = {
+                "value": f.value(0, q.name),
+                "ci95": [lo, hi],
+                "prior": [q.lower, q.upper],
+                "fitted": ok,
+            }
+            if not ok:
+                d.held_geometry.add(q.name)
 
     def _prune(self, res: LoopResult, log: Log) -> LoopResult:
         pr = self.problem
@@ -1199,6 +1241,7 @@ class VehicleSession:
             "holdout_fraction": HOLDOUT,
             "speed_range_mps": list(d.speed_range),
             "defaults_used": d.defaults_used,
+            "geometry_screen": dict(getattr(self, "geometry_screen", {})),
             "outputs": list(d.outputs),
         }
 
@@ -1263,6 +1306,13 @@ class VehicleSession:
         ]
         if d.defaults_used:
             notes.append("estimated defaults used: " + ", ".join(d.defaults_used))
+        for n, g in getattr(self, "geometry_screen", {}).items():
+            if not g["fitted"]:
+                notes.append(
+                    f"{n} not identified by this log (95 % interval [{g['ci95'][0]:.3g}, "
+                    f"{g['ci95'][1]:.3g}] wider than its prior range [{g['prior'][0]:.3g}, "
+                    f"{g['prior'][1]:.3g}]): held at its default"
+                )
         if d.declared.get("steering_ratio") is not None:
             notes.append(f"declared steering ratio {d.ratio:g} used (not fitted)")
         for r in getattr(self, "removed", []):

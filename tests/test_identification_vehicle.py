@@ -59,6 +59,28 @@ def test_clean_log_fits_to_noise_level_and_adds_nothing(seed):
     ):
         lo, hi = ci[key]
         assert lo <= true <= hi, (key, lo, hi)
+    # declared geometry stays fixed: no free k^2 / (a b) nor a
+    assert "r.base/single_track.k2_ratio" not in rep["final"]["parameters"]
+    assert "r.base/single_track.a" not in rep["final"]["parameters"]
+
+
+def test_undeclared_geometry_fitted_with_intervals():
+    """Undeclared yaw inertia and CG: k^2 / (a b) and a are free base parameters within their
+    stated priors. A car with k^2 = 0.8 a b (the old fixed default a b is 25 % high) fits
+    with no added step (the fixed default bought a delay and a relaxation on the independent
+    nulls) and the 95 % intervals cover the truth; the notes say the defaults were replaced."""
+    k2 = 0.8 * TRUE.a * (TRUE.wheelbase - TRUE.a)
+    syn = vehicle_log(1, params=with_params(k2=k2), declared={})
+    rep = identify(syn.bundle, "single_track").report
+    assert rep["steps"] == []
+    val, ci = rep["final"]["parameters"], rep["final"]["ci95"]
+    k = "r.base/single_track."
+    lo, hi = ci[k + "k2_ratio"]
+    assert lo <= 0.8 <= hi and hi - lo < 0.1, (lo, hi)
+    assert val[k + "k2_m2"] == pytest.approx(k2, rel=0.05)
+    lo, hi = ci[k + "a"]
+    assert lo <= TRUE.a <= hi and hi - lo < 0.25, (lo, hi)
+    assert any("k^2/(a b) fitted" in n for n in rep["notes"])
 
 
 def test_gyro_bias_is_not_a_steering_offset():
