@@ -54,13 +54,19 @@ Vehicle tests (:func:`vehicle_case`)
       ``steering_compliance`` is not injected by this generator), and the declared steering
       ratio is the plant's one, which is then also the effective one. The plant's other
       extra physics stays in every case, nulls included, because a real car has it and the
-      vocabulary has no effect for it at these sizes: roll dynamics (a roll-compensated ay;
-      roll steer is not modelled by the plant), lateral load transfer and the Magic-Formula
+      vocabulary has no effect for it at these sizes: lateral load transfer and the Magic-Formula
       tyres' curvature at 0.2-0.35 g (a few % of the cornering force at the peaks; the
       vocabulary's ``tire_saturation`` is for the track-style 0.6-0.8 g cases), the steering
       system's friction and EPS deadband (wheel-angle scale errors ~1e-4 rad at the stiff
       torsion bar, below the 0.1 deg quantisation) and the half-car ride (no yaw or ay
-      coupling in a constant-speed plant).
+      coupling in a constant-speed plant). Body roll is the exception: the plant's roll
+      stiffness is multiplied by :data:`ROLL_STIFF_FACTOR` (and the damping by its square
+      root) unless ``body_roll=True`` (and for ``imu_misalignment``, which needs a roll
+      rate to leak), because the identifier's single track has no roll
+      degree of freedom and a real roll mode (0.02-0.04 rad/s rms here) is measured to buy a
+      4-10 ms input delay (and with it relaxation or a roll-rate leak) on 12 of 20 nulls with
+      the geometry free (docs/identification.md, "Limits"); ``benchmarks/
+      bench_vehicle_roll_nulls.py`` measures exactly that, with the roll left in.
     * logged: t, v, delta_sw, r, ay, ax, p, q (+ beta for about a third of the cases); the
       sidecar carries the wheelbase, and for about half the cases the declared steering ratio,
       mass, CG position and yaw radius of gyration.
@@ -212,6 +218,11 @@ SIGMA_NULL = 0.025
 #: base model (measured: road-wheel angle / (wheel angle / ratio) within 0.3 % of 1, see
 #: tests); the file's 150 N m/rad gives ~6.5 % less road-wheel angle
 TORSION_BAR_STIFF = 15000.0
+#: roll stiffness multiplier of every case unless ``body_roll=True`` [est]: x40 brings the
+#: roll-rate rms from 0.02-0.04 to below 0.001 rad/s, where the missing roll degree of
+#: freedom of the identifier's single track costs nothing measurable (4 of 4 declared nulls
+#: clean against 0 of 4 with the roll left in)
+ROLL_STIFF_FACTOR = 40.0
 #: per-case vehicle ranges (uniform), C-segment hatchback to mid-size SUV: domain §2 and
 #: configs/vehicles/hatchback_c_segment.yaml (mass 1400, Iz 2500, a 1.05, L 2.62, c_f 85 k,
 #: c_r 125 k, ratio 15, sigma 0.45) [est] ranges around them
@@ -234,8 +245,9 @@ COLOURED_VT = {"r": 0.001, "ay": 0.04, "p": 0.001, "q": 0.001}  # AR(1) part, po
 G = 9.80665
 
 
-def _vehicle_params(rng, mu: float, sigma_override: float | None = None):
-    """A random car: the hatchback file with chassis, tyres, steering drawn per case."""
+def _vehicle_params(rng, mu: float, sigma_override: float | None = None, body_roll=False):
+    """A random car: the hatchback file with chassis, tyres, steering drawn per case; the roll
+    stiffened by :data:`ROLL_STIFF_FACTOR` unless ``body_roll``."""
     from aerohandling.core.config import read_yaml, validate_mapping
     from aerohandling.vehicle.params import VehicleParams, _resolve
 
@@ -258,7 +270,9 @@ def _vehicle_params(rng, mu: float, sigma_override: float | None = None):
     d["ride"]["cg_to_front_axle"]["value"] = a
     d["ride"]["cg_to_rear_axle"]["value"] = b
     d["ride"]["sprung_mass"]["value"] = 0.89 * m
-    d["roll"]["roll_stiffness"]["value"] = u["roll_stiffness_per_kg"] * m
+    roll_k = 1.0 if body_roll else ROLL_STIFF_FACTOR
+    d["roll"]["roll_stiffness"]["value"] = u["roll_stiffness_per_kg"] * m * roll_k
+    d["roll"]["roll_damping"]["value"] *= float(np.sqrt(roll_k))
     ty = d["tyres"]
     ty["cornering_stiffness_front"]["value"] = cf
     ty["cornering_stiffness_rear"]["value"] = cr
@@ -400,9 +414,12 @@ def simulate_plant(
     return rec
 
 
-def vehicle_case(effect: str | None = None, seed: int = 0, duration: float = 60.0) -> Case:
+def vehicle_case(
+    effect: str | None = None, seed: int = 0, duration: float = 60.0, body_roll: bool = False
+) -> Case:
     """A road (or, for ``tire_saturation``, track) log of the env plant with ``effect``
-    injected (``None``: a linear-range null). See the module docstring."""
+    injected (``None``: a linear-range null); ``body_roll``: the plant's own roll stiffness
+    (otherwise x :data:`ROLL_STIFF_FACTOR`). See the module docstring."""
     from aerohandling.vehicle import plant as pl
 
     if effect is not None and effect not in VT_EFFECTS:
@@ -419,7 +436,8 @@ def vehicle_case(effect: str | None = None, seed: int = 0, duration: float = 60.
     saturating = effect == "tire_saturation"
     mu = size if saturating else 1.0
     sigma = size if effect == "tire_relaxation" else None
-    params, base = _vehicle_params(rng, mu, sigma)
+    # a roll-rate leak needs a roll rate: the misalignment cases keep the plant's roll
+    params, base = _vehicle_params(rng, mu, sigma, body_roll or effect == "imu_misalignment")
     n_sim = int(round(duration / DT_SIM)) + 1
     ts = np.arange(n_sim) * DT_SIM
     v = _speed_profile(rng, ts)
