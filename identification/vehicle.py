@@ -10,9 +10,11 @@ relaxation or a sensor lag; a steering offset, a gyro bias or an ay bias) are th
 whole models in one round of the loop, and near-ties are reported with both alternatives.
 
 Rate (issue #13 item 3). A log is identified at its own rate when that is at most
-:data:`FS_MAX` (100 Hz): the simulation holds each logged input over its sample interval
-(what a logged, sampled signal is), so a clean log simulated with the true parameters fits to
-the noise level. A faster log is low-pass filtered (zero phase, 8th-order Butterworth at
+:data:`FS_MAX` (100 Hz), the input reconstructed linearly between samples (a log samples
+continuous signals: on a 1 kHz-made log sampled at 100 Hz a held input bought a spurious 16 ms
+ay lag and put c_f, c_r outside their intervals, linear added nothing; ``hold="zoh"`` for a
+simulator that really held its input), so a clean log simulated with the true parameters fits
+to the noise level. A faster log is low-pass filtered (zero phase, 8th-order Butterworth at
 0.4 x the target rate) and decimated to a rate >= 50 Hz; the model is then simulated at the
 ORIGINAL rate with the raw inputs held as sampled and its outputs pass through the same
 filter and decimation as the data (decimating the input and holding it would misfit by the
@@ -1281,7 +1283,15 @@ class VehicleSession:
         try:
             p = self.identified_params(result.final[self.problem.channel])
             name = str((self.bundle.vehicle or {}).get("name") or "identified vehicle")
-            return vehicle_yaml(p, mass=self.data.mass, name=name, source=self.bundle.path.name)
+            d = self.data
+            assumed = {}  # undeclared geometry held at its default: an estimate, not identified
+            if "a_m" not in d.declared and (not FREE_A or "a" in d.held_geometry):
+                assumed["a"] = f"default a/L = {FRONT_SHARE_DEFAULT:g}, not identified by the log"
+            if "k2_m2" not in d.declared and (not FREE_K2 or "k2_ratio" in d.held_geometry):
+                assumed["k2"] = "default k^2 = a b, not identified by the log"
+            return vehicle_yaml(
+                p, mass=d.mass, name=name, source=self.bundle.path.name, estimated=assumed
+            )
         except ValueError as err:
             self._export_refused = str(err)
             return None
