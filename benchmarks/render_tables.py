@@ -378,11 +378,22 @@ def table_ident_cli(sec: dict) -> str:
                    f"wall time, median of {sec.get('repeats', '-')}"], rows)  # fmt: skip
 
 
+def table_ident_roll_nulls(sec: dict) -> str:
+    n, k = sec.get("nulls"), sec.get("adding_any_effect")
+    if n is None or k is None:
+        raise MissingSection("vehicle_roll_nulls")
+    eff = ", ".join(f"{e} {c}" for e, c in (sec.get("effects") or {}).items()) or "-"
+    rows = [[f"{n}", f"{k} of {n}", eff]]
+    return _table(["vehicle nulls with the plant's body roll", "adding any effect",
+                   "effects added (nulls naming each)"], rows)  # fmt: skip
+
+
 #: identification tables: marker name -> (section of identification.json, renderer)
 IDENT_TABLES: dict[str, tuple[str, Callable[[dict], str]]] = {
     **{f"ident_independent_{k}": ("independent", _ident_independent(k)) for k in IDENT_KINDS},
     **{f"ident_synth_{k}": ("synth", _ident_synth(k)) for k in IDENT_KINDS},
     "ident_cli": ("cli", table_ident_cli),
+    "ident_roll_nulls": ("vehicle_roll_nulls", table_ident_roll_nulls),
 }
 
 

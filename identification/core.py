@@ -137,6 +137,9 @@ class ChannelProblem:
     fs: float = 1.0
     #: re-estimate the noise model from the candidate's own residual this many times
     noise_refinements: int = 0
+    #: Newey-West bandwidth (samples) of the interval covariance: how far the whitened
+    #: residual may stay correlated (what the noise model leaves, e.g. slow sensor drift)
+    hac_bandwidth: int = 2
 
     def observations(self) -> list[np.ndarray]:
         raise NotImplementedError
@@ -229,6 +232,7 @@ def fit_channel(
         return problem.noise(terms, nlv, resid, noise)
 
     fixed_noise: list[Noise | None] = [None if noise_dep else get_noise({}, None)]
+    lens0: list[int] = []  # per-run whitened lengths of the first trial (noise-model terms)
 
     def solve(x_nl: np.ndarray, fixed: np.ndarray | None = None, nz: Noise | None = None):
         nlv = dict(zip(nl_keys, map(float, x_nl), strict=True))
@@ -243,6 +247,16 @@ def fit_channel(
         rw = np.concatenate(nzm.whiten_all([a - b for a, b in zip(y, y0, strict=True)]))
         if lin:
             Xw = np.vstack(nzm.whiten_all(X))
+        if noise_dep:
+            # a noise-model parameter may change the whitening filter's order, and with it
+            # the start-up samples dropped: every trial is cut to the first one's lengths
+            if not lens0:
+                lens0.extend(max(a.size - nzm.lag, 0) for a in y)
+            if rw.size != sum(lens0):
+                rw = _aligned(rw, y, lens0)
+                if lin:
+                    Xw = _aligned(Xw, y, lens0)
+        if lin:
             with np.errstate(over="ignore", invalid="ignore"):
                 beta = lsq(Xw, rw)
             if not np.all(np.isfinite(beta)):
@@ -312,12 +326,17 @@ def fit_channel(
         nzf = (lambda v: problem.noise(terms, v, None, noise)) if noise_dep else None
         rp = _resid_fixed_beta(problem, terms, nl_keys, xp, beta, y, nzm, noise_fn=nzf)
         rm = _resid_fixed_beta(problem, terms, nl_keys, xm, beta, y, nzm, noise_fn=nzf)
+        if noise_dep and lens0:
+            # a noise-model parameter may move the whitening filter's order (its start-up
+            # samples) between the two points: compare each run's whitened tail
+            rp = _aligned(rp, y, lens0) if rp.size != r.size else rp
+            rm = _aligned(rm, y, lens0) if rm.size != r.size else rm
         J_cols.append((rp - rm) / (xp[j] - xm[j]))
     names = [(i, p.name) for i, p in lin] + nl_keys
     theta = np.r_[beta, x_nl]
     k = len(names)
     J = np.column_stack(J_cols) if J_cols else np.zeros((r.size, 0))
-    lens = [max(a.size - nzm.lag, 0) for a in y]
+    lens = list(lens0) if (noise_dep and lens0) else [max(a.size - nzm.lag, 0) for a in y]
     bounds_idx = np.cumsum([0] + lens)
     J_segs = [J[a:b] for a, b in zip(bounds_idx[:-1], bounds_idx[1:], strict=True)]
     r_segs = [r[a:b] for a, b in zip(bounds_idx[:-1], bounds_idx[1:], strict=True)]
@@ -328,7 +347,7 @@ def fit_channel(
         colnorm[colnorm == 0] = 1.0
         ev = np.linalg.eigvalsh((J / colnorm).T @ (J / colnorm))
         cond = float(np.sqrt(ev[-1] / max(ev[0], 1e-300)))
-        cov_h = hac_cov(J_segs, r_segs, bandwidth=2)
+        cov_h = hac_cov(J_segs, r_segs, bandwidth=problem.hac_bandwidth)
         # identifiability: a parameter is not identifiable if it is (almost) a combination
         # of the others -> variance inflation beyond 1e6
         JtJ = (J / colnorm).T @ (J / colnorm)
@@ -359,7 +378,10 @@ def fit_channel(
             h = sd[j]
             fp = fx.copy()
             fp[j] += h
-            R[:, j] = (_resid_fixed_beta(problem, terms, nl_keys, x_nl, beta, y, nzm, fp) - r) / h
+            rf = _resid_fixed_beta(problem, terms, nl_keys, x_nl, beta, y, nzm, fp)
+            if rf.size != r.size and lens0:
+                rf = _aligned(rf, y, lens0)
+            R[:, j] = (rf - r) / h
         if k:
             JtJ_inv = gram_pinv(J)
             D = -JtJ_inv @ (J.T @ R)
@@ -395,6 +417,23 @@ def fit_channel(
         fixed_sens=sens,
         fixed_cov=fcov,
     )
+
+
+def _aligned(w: np.ndarray, y: list[np.ndarray], lens: list[int]) -> np.ndarray:
+    """Whitened residual ``w`` (runs concatenated, each run's start-up samples dropped by a
+    filter of unknown order) cut or zero-padded per run at its start to ``lens`` samples."""
+    n_w = w.shape[0]
+    lag = (sum(a.size for a in y) - n_w) // max(len(y), 1)  # the same order for every run
+    out, i = [], 0
+    for a, n in zip(y, lens, strict=True):
+        m = max(a.size - lag, 0)
+        seg = w[i : i + m]
+        i += m
+        if seg.shape[0] >= n:
+            out.append(seg[seg.shape[0] - n :])
+        else:
+            out.append(np.concatenate([np.zeros((n - seg.shape[0],) + seg.shape[1:]), seg]))
+    return np.concatenate(out) if out else w
 
 
 def _residuals(y, y0, X, beta) -> list[np.ndarray]:

@@ -92,6 +92,7 @@ FS_DEC_MIN = 50.0  # Hz: faster logs are decimated to the smallest integer fract
 #: refit differs by more than this fraction [est]: a practical-significance floor, because
 #: a/L and k^2 trade against c_f, c_r by a few % on clean data (measured 1.8 % on a)
 CONTRA_REL = 0.10
+HAC_SECONDS = 2.0  # s, Newey-West window of the interval covariance [est]: sensor drift
 HOLDOUT = 0.3  # fraction of every run (its tail) held out for the free-run validation
 P_CAP = 16  # AR order cap of the noise model [est]: a smooth spectrum at 50-100 Hz
 FRONT_SHARE_DEFAULT = 0.42  # a / L [est]: mid-size SUV/crossover, ~58 % of the weight in front
@@ -365,6 +366,11 @@ class VehicleProblem(ChannelProblem):
         self.outputs = list(data.outputs)
         self.channel = "+".join(self.outputs)
         self.fs = data.fs
+        #: slow sensor drift (bias instability of a MEMS gyro or accelerometer, time
+        #: constants of seconds [est]) is below what the model-free residual's AR, fitted
+        #: after a per-run constant and trend, resolves: the interval covariance allows for
+        #: whitened-residual correlation up to HAC_SECONDS
+        self.hac_bandwidth = max(2, int(round(HAC_SECONDS * self.fs)))
         self.priors = dict(PRIORS)
         self.priors.update(priors or {})
         self.priors.setdefault("understeer_gradient", PRIORS["understeer_gradient"])

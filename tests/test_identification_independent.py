@@ -617,3 +617,15 @@ def test_negative_or_bad_counts_are_refused(monkeypatch, tmp_path, text):
         mod._parse_counts(text, "--nulls")
     assert mod._parse_counts("vt=2,fo=0", "--nulls") == {"vehicle_test": 2,
                                                          "forced_oscillation": 0}  # fmt: skip
+
+
+def test_a_band_whose_filter_order_moves_is_fitted_not_crashed():
+    """A noise-model term (the wake band of a load series) whose parameter changes the
+    whitening filter's order between trial points: the fit compares equal-length whitened
+    residuals (it raised a shape error in 3 of 8 benchmark cases) and names the band."""
+    from aerohandling.identification import identify
+
+    c = ind.case("load_time_series", "coloured_disturbance", 629190000)
+    steps = identify(c.bundle, c.model).report["steps"]
+    assert [s["effect"] for s in steps] == ["coloured_disturbance"]
+    assert steps[0]["parameters"]["st"] == pytest.approx(c.truth["st"], rel=0.05)
