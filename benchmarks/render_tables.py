@@ -69,6 +69,7 @@ SOURCES = {  # section: the benchmark that records it
     "independent": "bench_identification.py --independent",
     "synth": "bench_identification.py",
     "cli": "bench_identification.py --independent",
+    "vehicle_roll_nulls": "bench_vehicle_roll_nulls.py",
 }
 IDENT_KINDS = ("vehicle_test", "forced_oscillation", "load_time_series")
 
@@ -137,7 +138,7 @@ def _caption(name: str, sec: dict) -> str:
         bits.append(f"commit {ctx['commit']}")
     same_run = (
         ""
-        if name in ("compile", "independent", "synth", "cli")
+        if name in ("compile", "independent", "synth", "cli", "vehicle_roll_nulls")
         else "; peers and references in the same run"
     )
     return "Measured by " + ", ".join(bits) + same_run + "."
