@@ -1259,24 +1259,9 @@ class VehicleSession:
     def identified_params(self, fit: ChannelFit):
         """The final model as the project's :class:`~aerohandling.vehicle.single_track.
         SingleTrackParams` (the vehicle-level effects as its options)."""
-        from aerohandling.vehicle.single_track import SingleTrackParams
-
         nl = {nm: float(fit.theta[j]) for j, nm in enumerate(fit.names)}
         p, _ = self.problem.plant(fit.terms, nl)
-        return SingleTrackParams(
-            wheelbase=p.wheelbase,
-            a=p.a,
-            k2=p.k2,
-            steering_ratio=p.steering_ratio,
-            cf=p.cf,
-            cr=p.cr,
-            relaxation_length=p.relaxation_length,
-            mu_f=p.mu_f,
-            mu_r=p.mu_r,
-            cf_speed_slope=p.cf_speed_slope,
-            cr_speed_slope=p.cr_speed_slope,
-            steering_play=p.steering_play,
-        )
+        return p.single_track()
 
     def export_yaml(self, result: LoopResult) -> str | None:
         """``identified_vehicle.yaml``: the final model as a vehicle file

@@ -54,6 +54,28 @@ class PlantParams:
     cr_speed_slope: float = 0.0
     steering_play: float = 0.0
 
+    def single_track(self):
+        """These values as the project's model parameters
+        (:class:`aerohandling.vehicle.single_track.SingleTrackParams`; tyre shape and gravity
+        as this module states them)."""
+        return st.SingleTrackParams(
+            wheelbase=self.wheelbase,
+            a=self.a,
+            k2=self.k2,
+            steering_ratio=self.steering_ratio,
+            cf=self.cf,
+            cr=self.cr,
+            relaxation_length=self.relaxation_length,
+            mu_f=self.mu_f,
+            mu_r=self.mu_r,
+            mf_c=MF_C,
+            mf_e=MF_E,
+            gravity=G,
+            cf_speed_slope=self.cf_speed_slope,
+            cr_speed_slope=self.cr_speed_slope,
+            steering_play=self.steering_play,
+        )
+
     @property
     def b(self) -> float:
         return self.wheelbase - self.a
@@ -90,22 +112,6 @@ def simulate_vehicle(
     # of times)
     rate = (p.cf + p.cr) / vmin + (vmax / p.relaxation_length if p.relaxation_length else 0.0)
     n_sub = max(1, int(np.ceil(rate / fs))) if substeps is None else int(substeps)
-    sp = st.SingleTrackParams(
-        wheelbase=p.wheelbase,
-        a=p.a,
-        k2=p.k2,
-        steering_ratio=p.steering_ratio,
-        cf=p.cf,
-        cr=p.cr,
-        relaxation_length=p.relaxation_length,
-        mu_f=p.mu_f,
-        mu_r=p.mu_r,
-        mf_c=MF_C,
-        mf_e=MF_E,
-        gravity=G,
-        cf_speed_slope=p.cf_speed_slope,
-        cr_speed_slope=p.cr_speed_slope,
-        steering_play=p.steering_play,
-    )
+    sp = p.single_track()
     res = st.simulate(sp, delta_sw, vv, fs, bank=bank, hold=hold, substeps=n_sub)
     return {"r": res.r, "ay": res.ay, "beta": res.beta, "delta": res.delta}
