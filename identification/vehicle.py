@@ -104,7 +104,6 @@ FREE_K2 = True
 FREE_A = True
 RATIO_INIT = 16.0  # initial steering ratio when none is declared [est]: passenger cars 12-20
 OUTPUTS = ("r", "ay", "beta")  # fitted outputs, when logged
-UNITS = {"r": "rad/s", "ay": "m/s^2", "beta": "rad"}  # docs/data_formats.md §1
 
 #: effects that act on the vehicle (every output, through the simulation)
 VEHICLE_LEVEL = (

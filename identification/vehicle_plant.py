@@ -34,6 +34,8 @@ from aerohandling.vehicle import single_track as st
 V_REF = st.SPEED_REF  # m/s, reference speed of the cornering-stiffness speed slopes
 G = 9.80665
 MF_C = 1.3  # Magic Formula shape factor (same meaning as Tyres.shape_factor) [est]: car tyre
+#: units of the outputs a vehicle test may fit (docs/data_formats.md §1)
+UNITS = {"r": "rad/s", "ay": "m/s^2", "beta": "rad"}
 MF_E = -0.5  # Magic Formula curvature [est]: typical passenger-car value
 
 

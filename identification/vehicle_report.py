@@ -13,7 +13,7 @@ from .stats import pooled_acf, pooled_psd
 def figures(session, result: LoopResult) -> list[Figure]:
     from aerohandling.core.report import figure, new_figure
 
-    from .vehicle import UNITS
+    from .vehicle_plant import UNITS
 
     pr = session.problem
     d = session.data
