@@ -19,9 +19,10 @@ import itertools
 import os
 import time
 from collections import Counter, defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -187,12 +188,18 @@ def run_trial(tr: Trial) -> Outcome:
     return Outcome(tr, steps, bool(ident.report["final"]["residual_white"]), dt, syn.truth)
 
 
-def run(trial_list: Sequence[Trial], workers: int | None = None) -> list[Outcome]:
+def map_trials(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None = None):
+    """``[fn(x) for x in items]`` in order, over ``workers`` processes (default min(2,
+    cores); one: in this process). ``fn`` must be a module-level function."""
     workers = workers or min(2, os.cpu_count() or 1)
     if workers <= 1:
-        return [run_trial(t) for t in trial_list]
+        return [fn(t) for t in items]
     with ProcessPoolExecutor(workers) as ex:
-        return list(ex.map(run_trial, trial_list, chunksize=1))
+        return list(ex.map(fn, items, chunksize=1))
+
+
+def run(trial_list: Sequence[Trial], workers: int | None = None) -> list[Outcome]:
+    return map_trials(run_trial, trial_list, workers)
 
 
 def summarize(outcomes: Sequence[Outcome], kind: str = "forced_oscillation") -> dict:

@@ -30,18 +30,17 @@ Per data kind (:func:`summarize`):
 from __future__ import annotations
 
 import math
-import os
 import statistics
 import time
 import zlib
 from collections import Counter, defaultdict
 from collections.abc import Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from scipy import stats as sps
 
+from .bench import map_trials
 from .independent import EFFECTS_BY_KIND, FO, LT, VT, case
 
 KINDS = (VT, FO, LT)
@@ -205,11 +204,7 @@ def _meta(c: Any) -> dict[str, Any]:
 
 def run(trial_list: Sequence[Trial], workers: int | None = None) -> list[Outcome]:
     """All trials, in order, over ``workers`` processes (default min(2, cores))."""
-    workers = workers or min(2, os.cpu_count() or 1)
-    if workers <= 1:
-        return [run_trial(t) for t in trial_list]
-    with ProcessPoolExecutor(workers) as ex:
-        return list(ex.map(run_trial, trial_list, chunksize=1))
+    return map_trials(run_trial, trial_list, workers)
 
 
 # ------------------------------------------------------------------------------ statistics

@@ -121,7 +121,7 @@ from typing import Any
 import numpy as np
 from scipy import signal
 
-from aerohandling.measurements.bundle import FORMAT, Bundle, Run
+from aerohandling.measurements.bundle import FORMAT, Bundle, Run, forced_oscillation_signals
 
 VT, FO, LT = "vehicle_test", "forced_oscillation", "load_time_series"
 
@@ -752,14 +752,7 @@ def forced_case(effect: str | None = None, seed: int = 0, noise: float = 1.0) ->
             "U_mps": U,
         }
         runs[rid] = Run(rid, t, signals, meta)
-    sig_meta = {
-        "t": {"unit": "s"},
-        "z": {"unit": "m", "role": "input"},
-        "theta": {"unit": "rad", "role": "input"},
-        "CX": {"unit": "1", "role": "output"},
-        "CZ": {"unit": "1", "role": "output"},
-        "CMY": {"unit": "1", "role": "output"},
-    }
+    sig_meta = forced_oscillation_signals()
     body = {"L_m": L, "A_m2": A, "V_m3": P.V, "IV_m5": P.IV, "rho_kgm3": 1.2}
     desc = (
         f"independent forced oscillation (FUM, time domain 4 kHz -> 400 Hz): {effect or 'nothing'}"

@@ -22,7 +22,7 @@ from scipy import signal
 
 from aerohandling.aero_models.ahmed import load_aero_params
 from aerohandling.aero_models.transient import TransientAeroModel
-from aerohandling.measurements.bundle import FORMAT, Bundle, Run
+from aerohandling.measurements.bundle import FORMAT, Bundle, Run, forced_oscillation_signals
 
 #: effects the forced-oscillation generator can inject, with (small, large) sizes
 FO_EFFECTS: dict[str, tuple[float, float]] = {
@@ -235,14 +235,7 @@ def forced_oscillation(
         }
         runs[rid] = Run(rid, t, signals, m)
         meta[rid] = m
-    sig_meta = {
-        "t": {"unit": "s"},
-        "z": {"unit": "m", "role": "input"},
-        "theta": {"unit": "rad", "role": "input"},
-        "CX": {"unit": "1", "role": "output"},
-        "CZ": {"unit": "1", "role": "output"},
-        "CMY": {"unit": "1", "role": "output"},
-    }
+    sig_meta = forced_oscillation_signals()
     body = {"L_m": L, "A_m2": A, "V_m3": P.V, "IV_m5": P.IV, "rho_kgm3": 1.2}
     desc = (
         f"synthetic: FUM truth, injected {effect or 'nothing'} ({size}), {noise} noise "

@@ -21,7 +21,7 @@ from scipy import signal
 
 from aerohandling.aero_models.ahmed import load_aero_params
 from aerohandling.aero_models.transient import TransientAeroModel
-from aerohandling.measurements.bundle import FORMAT, Bundle, Run
+from aerohandling.measurements.bundle import FORMAT, Bundle, Run, forced_oscillation_signals
 
 FS_HI, FS = 4000.0, 400.0
 FREQS = (1.3, 2.1, 3.2, 4.4, 5.9, 7.7, 9.6, 12.1)
@@ -133,14 +133,7 @@ def foreign_bundle(
         }
         runs[rid] = Run(rid, t, signals, m)
         meta[rid] = m
-    sig_meta = {
-        "t": {"unit": "s"},
-        "z": {"unit": "m", "role": "input"},
-        "theta": {"unit": "rad", "role": "input"},
-        "CX": {"unit": "1", "role": "output"},
-        "CZ": {"unit": "1", "role": "output"},
-        "CMY": {"unit": "1", "role": "output"},
-    }
+    sig_meta = forced_oscillation_signals()
     body = {"L_m": L, "A_m2": P.A, "V_m3": P.V, "IV_m5": P.IV, "rho_kgm3": 1.2}
     side = {
         "format": FORMAT,

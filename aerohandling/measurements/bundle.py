@@ -35,6 +35,21 @@ from aerohandling.core.files import atomic_write_bytes, atomic_write_text
 from . import units as U
 
 FORMAT = "aerohandling-measurement/1"
+
+
+def forced_oscillation_signals() -> dict[str, dict[str, str]]:
+    """The sidecar ``signals`` of a forced-oscillation bundle (FORMAT.md §1): inputs z (m,
+    up) and theta (rad, nose up), outputs CX, CZ, CMY; a fresh copy for each bundle."""
+    return {
+        "t": {"unit": "s"},
+        "z": {"unit": "m", "role": "input"},
+        "theta": {"unit": "rad", "role": "input"},
+        "CX": {"unit": "1", "role": "output"},
+        "CZ": {"unit": "1", "role": "output"},
+        "CMY": {"unit": "1", "role": "output"},
+    }
+
+
 KINDS = ("forced_oscillation", "vehicle_test", "load_time_series")
 #: Signals a bundle of each kind must have (FORMAT.md §1 table; optional ones are not listed).
 REQUIRED_SIGNALS: dict[str, tuple[str, ...]] = {
